@@ -1,0 +1,1 @@
+//! pipetrack capture stage (to be written).

@@ -1,0 +1,1 @@
+//! pipetrack motion stage (to be written).

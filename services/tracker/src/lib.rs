@@ -1,0 +1,1 @@
+//! pipetrack tracker stage (to be written).

@@ -1,0 +1,1 @@
+//! Image kernels, one module per family of operations.
