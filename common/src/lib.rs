@@ -10,3 +10,11 @@ pub mod geometry;
 
 pub use detection::{Detection, SearchHint, Segment, Stage, StageTimings};
 pub use frame::{Frame, FrameBuf, FrameError, FrameMeta, PixelFormat};
+
+pub mod camera;
+pub mod config;
+pub mod track;
+
+pub use camera::{CameraModel, FloorLine, FloorPoint};
+pub use config::{ConfigError, InvalidConfig};
+pub use track::{BodyDemand, LegSetpoint, MotionCommand, MotionMode, TrackState, TrackStatus, LEG_COUNT, TRACK_STATE_DIM};
