@@ -120,7 +120,7 @@ pub fn clip_line(px: f64, py: f64, dx: f64, dy: f64, width: usize, height: usize
             t1 = t1.min(up);
         }
     }
-    (t0 <= t1).then(|| [px + t0 * dx, py + t0 * dy, px + t1 * dx, py + t1 * dy])
+    (t0 <= t1).then_some([px + t0 * dx, py + t0 * dy, px + t1 * dx, py + t1 * dy])
 }
 
 /// What the convention measures of a pipe from its two edge lines.

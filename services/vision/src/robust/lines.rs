@@ -1,0 +1,316 @@
+//! Signed line voting: a Hough transform that keeps each edge point's
+//! gradient direction, so a bright-to-dark edge and a dark-to-bright edge on
+//! the same line vote in different accumulators.
+//!
+//! Parametrisation (chosen so that the axis-angle convention falls out
+//! directly): a line at angle `a` from the image vertical (degrees,
+//! −90 ≤ a < 90, in 1° bins) has the unit normal n = (cos a, sin a), which
+//! points to the line's right when looking up the image. Its distance is
+//! ρ = (p − c)·n for any point p on it, c the image centre, in bins of one
+//! pixel. An edge point whose gradient g has g·n > 0 (brighter to the right)
+//! votes in the `Rising` accumulator, otherwise in `Falling`.
+//!
+//! Each edge point votes only at the angles within ±[`SPREAD`] bins of its own
+//! gradient direction, so texture with scattered gradient directions (marine
+//! snow, gravel) spreads its votes thinly while a straight edge piles them in
+//! one cell. Ragged edges also wander across neighbouring ρ bins, so peaks
+//! and cell reads use the accumulator smoothed along ρ with weights
+//! [1, 2, 1] (a cell's *smoothed* value is `a[ρ−1] + 2·a[ρ] + a[ρ+1]`, so
+//! a clean line whose points share one ρ bin scores 2 per point).
+
+/// Half-width of the angle window an edge point votes in, bins (degrees).
+/// Real edges are ragged: their gradient directions scatter by several
+/// degrees around the line's normal.
+pub const SPREAD: i32 = 4;
+
+/// Number of angle bins (1° each, −90..=89).
+pub const ANGLES: usize = 180;
+
+/// Which way the intensity steps across a line, looking along +n (to the right).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Polarity {
+    /// Darker on the left, brighter on the right.
+    Rising = 0,
+    /// Brighter on the left, darker on the right.
+    Falling = 1,
+}
+
+/// An edge pixel: position (in the plane the gradients came from) and gradient.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgePoint {
+    pub x: f32,
+    pub y: f32,
+    pub gx: f32,
+    pub gy: f32,
+}
+
+/// A cell of the accumulator that is a local maximum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// Angle bin index (angle = bin − 90 degrees).
+    pub angle_bin: usize,
+    /// ρ in pixels (bin centre).
+    pub rho: f32,
+    pub polarity: Polarity,
+    /// Smoothed votes (a clean line whose points share one ρ bin scores 2 per point).
+    pub votes: u32,
+}
+
+impl Peak {
+    /// The line's angle from the vertical, degrees.
+    pub fn angle_deg(&self) -> f32 {
+        self.angle_bin as f32 - 90.0
+    }
+}
+
+/// The two accumulators and their trigonometric tables; reused between frames.
+#[derive(Clone, Debug, Default)]
+pub struct LineVoter {
+    cos: Vec<f32>,
+    sin: Vec<f32>,
+    /// `[polarity][angle][rho]`, flattened.
+    acc: Vec<u16>,
+    /// `acc` smoothed along ρ ([1, 2, 1], quarter votes).
+    smooth: Vec<u16>,
+    rhos: usize,
+    rho_half: i32,
+    width: usize,
+    height: usize,
+}
+
+impl LineVoter {
+    /// Prepares the accumulators for a `width`×`height` plane and clears them.
+    pub fn reset(&mut self, width: usize, height: usize) {
+        if self.cos.len() != ANGLES {
+            self.cos = (0..ANGLES).map(|i| ((i as f32 - 90.0).to_radians()).cos()).collect();
+            self.sin = (0..ANGLES).map(|i| ((i as f32 - 90.0).to_radians()).sin()).collect();
+        }
+        let half_diag = ((width * width + height * height) as f32).sqrt() / 2.0;
+        self.rho_half = half_diag.ceil() as i32 + 1;
+        self.rhos = 2 * self.rho_half as usize + 1;
+        self.width = width;
+        self.height = height;
+        self.acc.clear();
+        self.acc.resize(2 * ANGLES * self.rhos, 0);
+        self.smooth.clear();
+        self.smooth.resize(2 * ANGLES * self.rhos, 0);
+    }
+
+    /// Computes the ρ-smoothed accumulator; call after the last [`vote`](Self::vote).
+    pub fn finish(&mut self) {
+        let rhos = self.rhos;
+        for (src, dst) in self.acc.chunks_exact(rhos).zip(self.smooth.chunks_exact_mut(rhos)) {
+            dst[0] = 2 * src[0] + src[1];
+            dst[rhos - 1] = src[rhos - 2] + 2 * src[rhos - 1];
+            for ((d, w), _) in dst[1..rhos - 1].iter_mut().zip(src.windows(3)).zip(0..) {
+                *d = w[0].saturating_add(w[1].saturating_mul(2)).saturating_add(w[2]);
+            }
+        }
+    }
+
+    /// Number of ρ bins per angle.
+    pub fn rho_bins(&self) -> usize {
+        self.rhos
+    }
+
+    /// Casts the votes of every point. Call [`reset`](Self::reset) first.
+    ///
+    /// The point's own angle bin is `round(atan2(gy, gx))` folded into −90..89
+    /// (the normal n or −n, whichever has cos ≥ 0); the polarity is decided at
+    /// each voted angle by the sign of g·n (0 counts as `Falling`).
+    pub fn vote(&mut self, points: &[EdgePoint]) {
+        let (cx, cy) = ((self.width as f32 - 1.0) / 2.0, (self.height as f32 - 1.0) / 2.0);
+        let rhos = self.rhos;
+        let half = self.rho_half as f32;
+        for p in points {
+            let mut a = p.gy.atan2(p.gx).to_degrees();
+            if a >= 90.0 {
+                a -= 180.0;
+            } else if a < -90.0 {
+                a += 180.0;
+            }
+            let centre = (a.round() as i32 + 90).rem_euclid(ANGLES as i32);
+            let (dx, dy) = (p.x - cx, p.y - cy);
+            for k in -SPREAD..=SPREAD {
+                let bin = (centre + k).rem_euclid(ANGLES as i32) as usize;
+                let (c, s) = (self.cos[bin], self.sin[bin]);
+                let rho = dx * c + dy * s;
+                let pol = if p.gx * c + p.gy * s > 0.0 { 0 } else { 1 };
+                let r = (rho + half).round() as usize;
+                let cell = &mut self.acc[(pol * ANGLES + bin) * rhos + r];
+                *cell = cell.saturating_add(1);
+            }
+        }
+    }
+
+    /// Smoothed votes in one cell (2 per point of a clean line).
+    pub fn votes(&self, polarity: Polarity, angle_bin: usize, rho: f32) -> u32 {
+        let r = (rho + self.rho_half as f32).round();
+        if r < 0.0 || r as usize >= self.rhos {
+            return 0;
+        }
+        self.smooth[((polarity as usize) * ANGLES + angle_bin) * self.rhos + r as usize] as u32
+    }
+
+    /// Appends to `out` the local maxima of the smoothed accumulator (over the 3×3 neighbourhood in angle and ρ, angle wrapping at ±90° with ρ mirrored and polarity swapped) with
+    /// at least `min_votes` votes, strongest first, at most `max_peaks`.
+    ///
+    /// Ties: a cell is a maximum when no neighbour is greater and no
+    /// neighbour earlier in scan order (angle, then ρ) is equal, so a plateau
+    /// yields one peak, its first cell.
+    pub fn peaks(&self, min_votes: u32, max_peaks: usize, out: &mut Vec<Peak>) {
+        out.clear();
+        let rhos = self.rhos;
+        let at = |pol: usize, a: isize, r: isize| -> u16 {
+            // Wrap in angle: bin −1 is bin 179 with ρ and polarity flipped.
+            let (mut pol, mut a, mut r) = (pol, a, r);
+            if a < 0 || a >= ANGLES as isize {
+                a = a.rem_euclid(ANGLES as isize);
+                r = rhos as isize - 1 - r;
+                pol ^= 1;
+            }
+            if r < 0 || r >= rhos as isize {
+                return 0;
+            }
+            self.smooth[(pol * ANGLES + a as usize) * rhos + r as usize]
+        };
+        for pol in 0..2 {
+            for a in 0..ANGLES {
+                let row = &self.smooth[(pol * ANGLES + a) * rhos..][..rhos];
+                for (r, &v) in row.iter().enumerate() {
+                    if (v as u32) < min_votes.max(1) {
+                        continue;
+                    }
+                    let mut is_max = true;
+                    'n: for da in -1isize..=1 {
+                        for dr in -1isize..=1 {
+                            if da == 0 && dr == 0 {
+                                continue;
+                            }
+                            let u = at(pol, a as isize + da, r as isize + dr);
+                            let earlier = da < 0 || (da == 0 && dr < 0);
+                            if u > v || (u == v && earlier) {
+                                is_max = false;
+                                break 'n;
+                            }
+                        }
+                    }
+                    if is_max {
+                        out.push(Peak {
+                            angle_bin: a,
+                            rho: r as f32 - self.rho_half as f32,
+                            polarity: if pol == 0 { Polarity::Rising } else { Polarity::Falling },
+                            votes: v as u32,
+                        });
+                    }
+                }
+            }
+        }
+        out.sort_unstable_by(|p, q| {
+            q.votes
+                .cmp(&p.votes)
+                .then(p.angle_bin.cmp(&q.angle_bin))
+                .then(p.rho.total_cmp(&q.rho))
+        });
+        out.truncate(max_peaks);
+    }
+
+    /// cos and sin of an angle bin's normal.
+    pub fn normal(&self, angle_bin: usize) -> (f32, f32) {
+        (self.cos[angle_bin], self.sin[angle_bin])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Edge points of a vertical edge at x = x0 over all rows, gradient +x.
+    fn vertical_edge(x0: f32, h: usize, gx: f32) -> Vec<EdgePoint> {
+        (0..h)
+            .map(|y| EdgePoint {
+                x: x0,
+                y: y as f32,
+                gx,
+                gy: 0.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_vertical_rising_edge_peaks_at_angle_zero() {
+        let mut v = LineVoter::default();
+        v.reset(100, 80);
+        v.vote(&vertical_edge(60.0, 80, 50.0));
+        v.finish();
+        let mut peaks = Vec::new();
+        v.peaks(10, 4, &mut peaks);
+        let p = peaks[0];
+        assert_eq!(p.angle_deg(), 0.0);
+        assert_eq!(p.polarity, Polarity::Rising);
+        // Centre x = 49.5; ρ = 10.5 rounds to bin 11 (half-way rounds away from zero) or 10.
+        assert!((p.rho - 10.5).abs() <= 0.5, "{}", p.rho);
+        // All 80 points fall in one bin: smoothed 2·80.
+        assert_eq!(p.votes, 160);
+    }
+
+    #[test]
+    fn a_falling_edge_votes_in_the_other_accumulator() {
+        let mut v = LineVoter::default();
+        v.reset(100, 80);
+        v.vote(&vertical_edge(30.0, 80, -50.0));
+        v.finish();
+        let mut peaks = Vec::new();
+        v.peaks(10, 4, &mut peaks);
+        assert_eq!(peaks[0].polarity, Polarity::Falling);
+        assert_eq!(peaks[0].angle_deg(), 0.0);
+    }
+
+    #[test]
+    fn a_tilted_edge_gives_its_axis_angle() {
+        // A line at 30° from the vertical, top leaning right: direction
+        // (sin 30, −cos 30); its right normal (cos 30, sin 30).
+        let a = 30f32.to_radians();
+        let (dx, dy) = (a.sin(), -a.cos());
+        let (nx, ny) = (a.cos(), a.sin());
+        let pts: Vec<_> = (-40..40)
+            .map(|t| EdgePoint {
+                x: 50.0 + t as f32 * dx,
+                y: 40.0 + t as f32 * dy,
+                gx: nx,
+                gy: ny,
+            })
+            .collect();
+        let mut v = LineVoter::default();
+        v.reset(100, 80);
+        v.vote(&pts);
+        v.finish();
+        let mut peaks = Vec::new();
+        v.peaks(10, 1, &mut peaks);
+        assert_eq!(peaks[0].angle_deg(), 30.0);
+        assert_eq!(peaks[0].polarity, Polarity::Rising);
+    }
+
+    #[test]
+    fn scattered_gradients_make_no_strong_peak() {
+        // 200 points with gradient directions spread over all angles.
+        let pts: Vec<_> = (0..200)
+            .map(|i| {
+                let t = i as f32 * 2.399; // golden angle, radians
+                EdgePoint {
+                    x: (i * 37 % 100) as f32,
+                    y: (i * 53 % 80) as f32,
+                    gx: t.cos(),
+                    gy: t.sin(),
+                }
+            })
+            .collect();
+        let mut v = LineVoter::default();
+        v.reset(100, 80);
+        v.vote(&pts);
+        v.finish();
+        let mut peaks = Vec::new();
+        v.peaks(1, 1, &mut peaks);
+        assert!(peaks[0].votes <= 4 * 6, "{}", peaks[0].votes);
+    }
+}

@@ -1,0 +1,719 @@
+//! The `robust` detector: pipetrack's default.
+//!
+//! Where the source chain binarises the whole frame with one Otsu threshold
+//! and lets a Hough transform find any straight edge, this detector looks
+//! for what makes a pipe a pipe:
+//!
+//! 1. **Colour projection** ([`project`]): one half-resolution channel along
+//!    the colour direction that carries the most local contrast, normalised
+//!    to a fixed spread (undoes turbidity's loss of contrast).
+//! 2. **Gradients**: 5×5 Gaussian, then Sobel; edge points are the
+//!    non-maximum-suppressed gradient ridges above a threshold that adapts
+//!    to the frame (a percentile of the ridge strengths, never below a noise
+//!    floor).
+//! 3. **Signed line voting** ([`lines`]): each edge point votes near its own
+//!    gradient direction, rising and falling edges apart.
+//! 4. **Pairing**: a pipe is a rising and a falling line, nearly parallel
+//!    (perspective may make them converge a few degrees), a plausible width
+//!    apart; either order (a pipe brighter or darker than the bed).
+//! 5. **Verification** on the image between and beside the pair, at stations
+//!    along the axis: the interior must differ from *both* sides in the
+//!    pair's sense over most of the length. Tile grout, ropes and thin lines
+//!    fail the width range; a tile between two grout lines fails because the
+//!    floor beyond the grout is as bright as the tile; a lone shadow edge has
+//!    no partner; ripples and stripes are scored down by the runner-up ratio
+//!    and by the missing cross-shading of a flat stripe.
+//! 6. **Refinement**: each edge is re-fitted to its own edge points near the
+//!    middle row, so a gently curved pipe is measured by its tangent there,
+//!    and the convention's angle, offset and width are measured at full
+//!    resolution.
+//!
+//! A search hint from the tracker (expected angle and offset with windows)
+//! makes the candidates inside the window win when they verify; otherwise the
+//! whole frame is searched.
+
+pub mod lines;
+pub mod project;
+
+use std::time::Instant;
+
+use pipetrack_common::{geometry, Detection, Frame, SearchHint, Segment, Stage};
+use serde::{Deserialize, Serialize};
+
+use crate::kernels::{edges, filter};
+use crate::Plane;
+use lines::{EdgePoint, LineVoter, Peak, Polarity};
+
+/// Parameters of the robust detector (config section `[vision.robust]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobustParams {
+    /// Smallest pipe width to accept, full-resolution pixels across the axis.
+    pub min_width_px: f32,
+    /// Largest pipe width to accept, full-resolution pixels.
+    pub max_width_px: f32,
+    /// Largest angle between the two edges (perspective taper), degrees.
+    pub max_taper_deg: f32,
+    /// Gradient noise floor: weakest edge ridge kept (L1 Sobel of the
+    /// normalised projection).
+    pub min_gradient: f32,
+    /// Keep at most this fraction of the ridge pixels (the strongest).
+    pub edge_fraction: f32,
+    /// Fewest edge points on a line for its peak to count, as a fraction of
+    /// the shorter image side.
+    pub min_line_fraction: f32,
+    /// Peaks per polarity taken from the accumulators.
+    pub max_peaks: usize,
+    /// Candidate pairs verified on the image, best first.
+    pub max_verified: usize,
+    /// Least interior-vs-side contrast at a station, grey levels of the
+    /// normalised projection (its standard deviation is 40).
+    pub min_contrast: f32,
+    /// Confidence at or above which a pipe is reported.
+    pub min_confidence: f32,
+    /// Rows around the middle row used to refine the edges, as a fraction of
+    /// the frame height (each side).
+    pub refine_band: f32,
+}
+
+impl Default for RobustParams {
+    fn default() -> Self {
+        Self {
+            min_width_px: 14.0,
+            max_width_px: 260.0,
+            max_taper_deg: 8.0,
+            min_gradient: 28.0,
+            edge_fraction: 0.5,
+            min_line_fraction: 0.06,
+            max_peaks: 24,
+            max_verified: 12,
+            min_contrast: 5.0,
+            min_confidence: 0.45,
+            refine_band: 0.3,
+        }
+    }
+}
+
+/// A candidate pipe: two accumulator peaks and what verification said of
+/// them (exposed for diagnostics through [`RobustDetector::candidates`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Candidate {
+    /// The left and right edge lines (half-resolution plane).
+    pub left: LineHalf,
+    pub right: LineHalf,
+    /// +1 when the pipe is brighter than the bed, −1 when darker.
+    pub sign: f32,
+    /// Votes of the weaker edge.
+    pub votes: u32,
+    /// Fraction of valid stations where the interior differs from both sides.
+    pub good_fraction: f32,
+    /// Median of the smaller interior-vs-side contrast, grey levels.
+    pub contrast: f32,
+    /// Smaller of the two edges' vote coverage (votes / visible length).
+    pub coverage: f32,
+    /// Relative variation of the interior's cross profile (0 for a flat stripe).
+    pub shading: f32,
+    /// Whether the pair lies in the search hint's window.
+    pub in_hint: bool,
+    /// The confidence verification gave it, before the runner-up ratio.
+    pub confidence: f32,
+}
+
+/// A line in the half-resolution plane: angle bin's normal and ρ.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LineHalf {
+    /// Angle from the vertical, degrees.
+    pub angle: f32,
+    /// Distance from the centre along the normal (cos a, sin a), pixels.
+    pub rho: f32,
+}
+
+impl LineHalf {
+    fn normal(&self) -> (f32, f32) {
+        let a = self.angle.to_radians();
+        (a.cos(), a.sin())
+    }
+}
+
+/// The robust detector and its reusable buffers.
+#[derive(Debug, Default)]
+pub struct RobustDetector {
+    params: RobustParams,
+    proj: Plane,
+    smooth: Plane,
+    blur: filter::GaussianScratch,
+    gx: edges::I16Plane,
+    gy: edges::I16Plane,
+    mag: Vec<u16>,
+    points: Vec<EdgePoint>,
+    voter: LineVoter,
+    peaks: Vec<Peak>,
+    candidates: Vec<Candidate>,
+    fit: Vec<(f32, f32)>,
+    verified: usize,
+}
+
+impl RobustDetector {
+    /// A detector with the given parameters.
+    pub fn new(params: RobustParams) -> Self {
+        Self {
+            params,
+            ..Default::default()
+        }
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &RobustParams {
+        &self.params
+    }
+
+    /// The candidates verified on the last frame, most confident first.
+    pub fn candidates(&self) -> &[Candidate] {
+        &self.candidates[..self.verified]
+    }
+
+    /// The accumulator peaks of the last frame, strongest first.
+    pub fn peaks(&self) -> &[Peak] {
+        &self.peaks
+    }
+
+    /// The edge points of the last frame (half-resolution plane).
+    pub fn edge_points(&self) -> &[EdgePoint] {
+        &self.points
+    }
+
+    /// The normalised half-resolution projection of the last frame.
+    pub fn projection(&self) -> &Plane {
+        &self.proj
+    }
+
+    /// Detects the pipe in `frame`, searching the `hint` window first when it
+    /// is valid. The result depends only on the frame, the parameters and the
+    /// hint; buffers are reused, so steady-state calls do not allocate.
+    pub fn detect(&mut self, frame: &Frame, hint: Option<&SearchHint>) -> Detection {
+        let mut det = Detection {
+            seq: frame.meta().seq,
+            timestamp_ns: frame.meta().timestamp_ns,
+            width: frame.meta().width,
+            height: frame.meta().height,
+            ..Default::default()
+        };
+        self.verified = 0;
+        let mut clock = Instant::now();
+        let mut lap = |det: &mut Detection, stage: Stage| {
+            let now = Instant::now();
+            det.timings.add(stage, (now - clock).as_secs_f32() * 1e6);
+            clock = now;
+        };
+        let projection = project::choose_projection(frame);
+        project::project_downsample(frame, &projection, &mut self.proj);
+        lap(&mut det, Stage::Gray);
+        let (w, h) = (self.proj.width(), self.proj.height());
+        if w < 8 || h < 8 {
+            return det;
+        }
+        filter::gaussian_blur(&self.proj, &mut self.smooth, 5, 0.0, &mut self.blur);
+        lap(&mut det, Stage::Smooth);
+        self.find_edge_points();
+        lap(&mut det, Stage::Edges);
+        self.voter.reset(w, h);
+        self.voter.vote(&self.points);
+        self.voter.finish();
+        // Smoothed votes: 2 per point of a clean line.
+        let min_votes = 2 * (h.min(w) as f32 * self.params.min_line_fraction) as u32;
+        self.voter.peaks(min_votes, 2 * self.params.max_peaks, &mut self.peaks);
+        lap(&mut det, Stage::Lines);
+        let hint_half = hint
+            .filter(|h| h.valid)
+            .map(|h| half_res_hint(h, frame.width(), frame.height()));
+        if let Some(best) = self.best_candidate(hint_half) {
+            if best.confidence >= self.params.min_confidence {
+                self.finish(&best, frame.width(), frame.height(), &mut det);
+            } else {
+                det.confidence = best.confidence;
+            }
+        }
+        lap(&mut det, Stage::Pick);
+        det
+    }
+
+    /// Sobel on the smoothed plane, non-maximum suppression, adaptive
+    /// threshold; fills `self.points`.
+    fn find_edge_points(&mut self) {
+        let (w, h) = (self.smooth.width(), self.smooth.height());
+        edges::sobel3x3(&self.smooth, &mut self.gx, &mut self.gy, edges::SobelBorder::Replicate);
+        let (gx, gy) = (self.gx.data(), self.gy.data());
+        self.mag.clear();
+        self.mag
+            .extend(gx.iter().zip(gy).map(|(&a, &b)| a.unsigned_abs() + b.unsigned_abs()));
+        // Ridge strengths histogram (NMS survivors), then the threshold.
+        let mut hist = [0u32; 256];
+        let nms = |mag: &[u16], gx: &[i16], gy: &[i16], i: usize| -> bool {
+            let m = mag[i];
+            let (ax, ay) = (gx[i].unsigned_abs() as u32, gy[i].unsigned_abs() as u32);
+            // Sector by tan 22.5° ≈ 0.4142 (in 1/1024 units: 424).
+            let (a, b) = if ay * 1024 < ax * 424 {
+                (mag[i - 1], mag[i + 1])
+            } else if ax * 1024 < ay * 424 {
+                (mag[i - w], mag[i + w])
+            } else if (gx[i] > 0) == (gy[i] > 0) {
+                (mag[i - w - 1], mag[i + w + 1])
+            } else {
+                (mag[i - w + 1], mag[i + w - 1])
+            };
+            m > a && m >= b
+        };
+        let floor = self.params.min_gradient as u16;
+        for y in 2..h - 2 {
+            for x in 2..w - 2 {
+                let i = y * w + x;
+                if self.mag[i] >= floor && nms(&self.mag, gx, gy, i) {
+                    hist[(self.mag[i] >> 3).min(255) as usize] += 1;
+                }
+            }
+        }
+        let total: u32 = hist.iter().sum();
+        let keep = (total as f32 * self.params.edge_fraction) as u32;
+        let mut acc = 0;
+        let mut cut = 0u16;
+        for b in (0..256).rev() {
+            acc += hist[b];
+            if acc >= keep {
+                cut = (b as u16) << 3;
+                break;
+            }
+        }
+        let thresh = cut.max(floor);
+        self.points.clear();
+        for y in 2..h - 2 {
+            for x in 2..w - 2 {
+                let i = y * w + x;
+                if self.mag[i] >= thresh && nms(&self.mag, gx, gy, i) {
+                    self.points.push(EdgePoint {
+                        x: x as f32,
+                        y: y as f32,
+                        gx: gx[i] as f32,
+                        gy: gy[i] as f32,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Pairs the peaks, verifies the best pairs on the image, and returns the
+    /// most confident (hinted candidates first when they verify).
+    fn best_candidate(&mut self, hint: Option<HintHalf>) -> Option<Candidate> {
+        let p = &self.params;
+        let (min_w, max_w) = (p.min_width_px / 2.0, p.max_width_px / 2.0);
+        self.candidates.clear();
+        self.verified = 0;
+        for (i, a) in self.peaks.iter().enumerate() {
+            for b in &self.peaks[i + 1..] {
+                if a.polarity == b.polarity {
+                    continue;
+                }
+                let (la, lb) = (
+                    LineHalf {
+                        angle: a.angle_deg(),
+                        rho: a.rho,
+                    },
+                    LineHalf {
+                        angle: b.angle_deg(),
+                        rho: b.rho,
+                    },
+                );
+                let Some((left, right, left_pol)) = order_pair(la, a.polarity, lb) else {
+                    continue;
+                };
+                if geometry::angle_diff_deg(left.angle as f64, right.angle as f64).abs() > p.max_taper_deg as f64 {
+                    continue;
+                }
+                let width = pair_width(&left, &right);
+                if width < min_w || width > max_w {
+                    continue;
+                }
+                let sign = if left_pol == Polarity::Rising { 1.0 } else { -1.0 };
+                let in_hint = hint.is_some_and(|h| h.contains(&left, &right));
+                self.candidates.push(Candidate {
+                    left,
+                    right,
+                    sign,
+                    votes: a.votes.min(b.votes),
+                    in_hint,
+                    ..Default::default()
+                });
+            }
+        }
+        // Verify the strongest pairs (and every hinted one among the strongest few dozen).
+        self.candidates
+            .sort_unstable_by(|x, y| y.in_hint.cmp(&x.in_hint).then(y.votes.cmp(&x.votes)));
+        let n = self.candidates.len().min(self.params.max_verified);
+        self.verified = n;
+        for i in 0..n {
+            let mut c = self.candidates[i];
+            self.verify(&mut c);
+            self.candidates[i] = c;
+        }
+        let verified = &mut self.candidates[..n];
+        verified.sort_unstable_by(|x, y| y.confidence.total_cmp(&x.confidence));
+        // Runner-up ratio: a second, separate pair nearly as good (ripples,
+        // stripes, a tile grid) lowers the winner's confidence.
+        let best = *verified.first()?;
+        let runner = verified[1..]
+            .iter()
+            .filter(|c| !overlaps(c, &best))
+            .map(|c| c.confidence)
+            .fold(0.0f32, f32::max);
+        let hinted_best = verified
+            .iter()
+            .find(|c| c.in_hint && c.confidence >= self.params.min_confidence)
+            .copied();
+        let mut chosen = hinted_best.unwrap_or(best);
+        if hinted_best.is_none() || runner > chosen.confidence {
+            let ratio = (runner / chosen.confidence.max(1e-6)).min(1.0);
+            chosen.confidence *= 1.0 - 0.5 * ratio * ratio;
+        }
+        Some(chosen)
+    }
+
+    /// Samples the smoothed plane along the pair's axis and fills the
+    /// candidate's verification fields and confidence.
+    fn verify(&self, c: &mut Candidate) {
+        const STATIONS: usize = 32;
+        let img = &self.smooth;
+        let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let axis_angle = mean_angle(c.left.angle, c.right.angle);
+        let (dx, dy) = {
+            let a = axis_angle.to_radians();
+            (a.sin(), -a.cos())
+        };
+        // Station t along the axis through the midpoint of the two lines'
+        // feet from the centre.
+        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let mid = (
+            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
+            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
+        );
+        let reach = (w as f32).hypot(h as f32) / 2.0;
+        let sample = |x: f32, y: f32| -> Option<f32> {
+            let (xi, yi) = ((x + cx).round(), (y + cy).round());
+            (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
+        };
+        let mut valid = 0usize;
+        let mut good = 0usize;
+        let mut contrasts = [0f32; STATIONS];
+        let mut profile = [0f32; 5];
+        for s in 0..STATIONS {
+            let t = -reach + (s as f32 + 0.5) * (2.0 * reach / STATIONS as f32);
+            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+            // Where the station's cross-line meets each edge line: solve n·(p + u·m) = ρ
+            // with m the axis's right normal.
+            let m = (-dy, dx);
+            let cross = |n: (f32, f32), rho: f32| -> f32 {
+                let denom = n.0 * m.0 + n.1 * m.1;
+                (rho - (n.0 * px + n.1 * py)) / denom
+            };
+            let (ul, ur) = (cross(nl, c.left.rho), cross(nr, c.right.rho));
+            let width = ur - ul;
+            if width <= 1.0 {
+                continue;
+            }
+            let at = |u: f32| sample(px + u * m.0, py + u * m.1);
+            let gap = 2.0;
+            let side = (0.35 * width).clamp(2.0, 12.0);
+            let inner = [0.3f32, 0.5, 0.7].map(|f| at(ul + f * width));
+            let left = [gap, gap + side].map(|d| at(ul - d));
+            let right = [gap, gap + side].map(|d| at(ur + d));
+            let all = |v: &[Option<f32>]| v.iter().map(|x| x.ok_or(())).sum::<Result<f32, ()>>().ok();
+            let (Some(si), Some(sl), Some(sr)) = (all(&inner), all(&left), all(&right)) else {
+                continue;
+            };
+            let (i_in, i_l, i_r) = (si / 3.0, sl / 2.0, sr / 2.0);
+            let cmin = (c.sign * (i_in - i_l)).min(c.sign * (i_in - i_r));
+            contrasts[valid] = cmin;
+            valid += 1;
+            if cmin >= self.params.min_contrast {
+                good += 1;
+            }
+            for (k, f) in [0.1f32, 0.3, 0.5, 0.7, 0.9].iter().enumerate() {
+                profile[k] += at(ul + f * width).unwrap_or(i_in);
+            }
+        }
+        if valid < 4 {
+            c.confidence = 0.0;
+            return;
+        }
+        let cs = &mut contrasts[..valid];
+        cs.sort_unstable_by(f32::total_cmp);
+        c.contrast = cs[valid / 2];
+        c.good_fraction = good as f32 / valid as f32;
+        let prof = profile.map(|v| v / valid as f32);
+        let (pmin, pmax) = prof
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        c.shading = (pmax - pmin) / c.contrast.abs().max(1.0);
+        let length_l = visible_length(&c.left, w, h);
+        let length_r = visible_length(&c.right, w, h);
+        let cov_l = self.line_votes(&c.left, c.sign > 0.0) as f32 / (2.0 * length_l.max(1.0));
+        let cov_r = self.line_votes(&c.right, c.sign < 0.0) as f32 / (2.0 * length_r.max(1.0));
+        c.coverage = cov_l.min(cov_r);
+        let sat = |v: f32, full: f32| (v / full).clamp(0.0, 1.0);
+        c.confidence = c.good_fraction.clamp(0.0, 1.0)
+            * sat(c.contrast, 3.0 * self.params.min_contrast).sqrt()
+            * sat(c.coverage, 0.35).sqrt();
+    }
+
+    /// Votes the accumulator holds for `line` with the given polarity
+    /// (relative to the line's own normal), after folding the line back into
+    /// the accumulator's angle range (which flips ρ and the polarity).
+    fn line_votes(&self, line: &LineHalf, rising: bool) -> u32 {
+        let (mut angle, mut rho, mut rising) = (line.angle, line.rho, rising);
+        if angle.round() >= 90.0 {
+            (angle, rho, rising) = (angle - 180.0, -rho, !rising);
+        } else if angle.round() < -90.0 {
+            (angle, rho, rising) = (angle + 180.0, -rho, !rising);
+        }
+        let pol = if rising { Polarity::Rising } else { Polarity::Falling };
+        self.voter.votes(pol, (angle.round() as i32 + 90) as usize, rho)
+    }
+
+    /// Refines the chosen pair's edges near the middle row and writes the
+    /// measurement into `det` (full-resolution pixels).
+    fn finish(&mut self, c: &Candidate, width: usize, height: usize, det: &mut Detection) {
+        let (w, h) = (self.smooth.width(), self.smooth.height());
+        let band = self.params.refine_band * h as f32;
+        let mut edges_full = [[0f64; 4]; 2];
+        for (k, line) in [c.left, c.right].iter().enumerate() {
+            let rising = (c.sign > 0.0) == (k == 0);
+            let fitted = self.refit(line, rising, band, w, h).unwrap_or(*line);
+            let seg = self.support_extent(&fitted, rising, w, h);
+            // Half-resolution pixel i covers full-resolution pixels 2i and 2i+1: centre 2i + 0.5.
+            edges_full[k] = seg.map(|v| v as f64 * 2.0 + 0.5);
+        }
+        det.found = true;
+        det.confidence = c.confidence;
+        det.edges = [Segment::from_array(edges_full[0]), Segment::from_array(edges_full[1])];
+        match geometry::measure_from_edges(edges_full[0], edges_full[1], width, height) {
+            Some(m) => {
+                det.angle_deg = m.angle_deg as f32;
+                det.offset_px = m.offset_px as f32;
+                det.width_px = m.width_px as f32;
+            }
+            None => {
+                // Horizontal: the axis never meets the middle row.
+                det.angle_deg = 90.0;
+                det.offset_px = f32::NAN;
+                det.width_px = (pair_width(&c.left, &c.right) * 2.0).abs();
+            }
+        }
+    }
+
+    /// Total-least-squares fit of the edge points within 2 px of `line` whose
+    /// gradient agrees with it, restricted to rows within `band` of the middle
+    /// row when enough such points exist.
+    fn refit(&mut self, line: &LineHalf, rising: bool, band: f32, w: usize, h: usize) -> Option<LineHalf> {
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let (nx, ny) = line.normal();
+        let cos_tol = 12f32.to_radians().cos();
+        let gather = |fit: &mut Vec<(f32, f32)>, band: f32| {
+            fit.clear();
+            for p in &self.points {
+                let (x, y) = (p.x - cx, p.y - cy);
+                if (x * nx + y * ny - line.rho).abs() > 2.0 || (p.y - cy).abs() > band {
+                    continue;
+                }
+                let g = p.gx.hypot(p.gy);
+                let along = (p.gx * nx + p.gy * ny) / g.max(1e-6);
+                if (rising && along >= cos_tol) || (!rising && along <= -cos_tol) {
+                    fit.push((x, y));
+                }
+            }
+        };
+        let mut fit = std::mem::take(&mut self.fit);
+        gather(&mut fit, band);
+        if fit.len() < 12 {
+            gather(&mut fit, f32::MAX);
+        }
+        let out = fit_line(&fit, line);
+        self.fit = fit;
+        out
+    }
+
+    /// The part of `line` (half-res) covered by its supporting edge points,
+    /// as a segment [x1, y1, x2, y2] in half-res pixel coordinates.
+    fn support_extent(&self, line: &LineHalf, rising: bool, w: usize, h: usize) -> [f32; 4] {
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let (nx, ny) = line.normal();
+        let (dx, dy) = (ny, -nx); // up along the line
+        let (mut tmin, mut tmax) = (f32::MAX, f32::MIN);
+        for p in &self.points {
+            let (x, y) = (p.x - cx, p.y - cy);
+            if (x * nx + y * ny - line.rho).abs() > 2.0 || ((p.gx * nx + p.gy * ny) > 0.0) != rising {
+                continue;
+            }
+            let t = x * dx + y * dy;
+            tmin = tmin.min(t);
+            tmax = tmax.max(t);
+        }
+        if tmin > tmax {
+            tmin = 0.0;
+            tmax = 0.0;
+        }
+        let foot = (nx * line.rho + cx, ny * line.rho + cy);
+        [
+            foot.0 + tmin * dx,
+            foot.1 + tmin * dy,
+            foot.0 + tmax * dx,
+            foot.1 + tmax * dy,
+        ]
+    }
+}
+
+/// The hint in half-resolution units.
+#[derive(Clone, Copy, Debug)]
+struct HintHalf {
+    angle: f32,
+    offset: f32,
+    angle_tol: f32,
+    offset_tol: f32,
+}
+
+impl HintHalf {
+    /// Whether a pair's axis lies inside the window.
+    fn contains(&self, left: &LineHalf, right: &LineHalf) -> bool {
+        let a = mean_angle(left.angle, right.angle);
+        if geometry::angle_diff_deg(a as f64, self.angle as f64).abs() > self.angle_tol as f64 {
+            return false;
+        }
+        let cos = a.to_radians().cos();
+        if cos.abs() < 0.05 {
+            return false;
+        }
+        let offset = (left.rho + right.rho) / 2.0 / cos;
+        (offset - self.offset).abs() * cos.abs() <= self.offset_tol
+    }
+}
+
+fn half_res_hint(h: &SearchHint, width: usize, height: usize) -> HintHalf {
+    // Full-res offset from centre (W−1)/2 ↔ half-res offset from (W/2−1)/2: x_full = 2 x_half + 0.5.
+    let (cxf, _) = geometry::image_centre(width, height);
+    let (cxh, _) = geometry::image_centre(width / 2, height / 2);
+    let x_half = ((cxf + h.offset_px as f64) - 0.5) / 2.0;
+    HintHalf {
+        angle: h.angle_deg,
+        offset: (x_half - cxh) as f32,
+        angle_tol: h.angle_tol_deg.max(1.0),
+        offset_tol: (h.offset_tol_px / 2.0).max(2.0),
+    }
+}
+
+/// Orders two lines so that the first is on the left (smaller ρ along the
+/// common normal); returns (left, right, polarity of the left one), or `None`
+/// when their normals disagree by more than 90°.
+fn order_pair(a: LineHalf, a_pol: Polarity, b: LineHalf) -> Option<(LineHalf, LineHalf, Polarity)> {
+    let other = if a_pol == Polarity::Rising {
+        Polarity::Falling
+    } else {
+        Polarity::Rising
+    };
+    // Lines near ±90° may sit on either side of the wrap; bring b next to a.
+    let mut b = b;
+    let d = b.angle - a.angle;
+    if d > 90.0 {
+        b = LineHalf {
+            angle: b.angle - 180.0,
+            rho: -b.rho,
+        };
+    } else if d < -90.0 {
+        b = LineHalf {
+            angle: b.angle + 180.0,
+            rho: -b.rho,
+        };
+    }
+    // Flipping a line's normal swaps its polarity.
+    let b_pol = if (b.angle - a.angle).abs() > 90.0 { a_pol } else { other };
+    if b_pol == a_pol {
+        return None;
+    }
+    if a.rho <= b.rho {
+        Some((a, b, a_pol))
+    } else {
+        Some((b, a, other))
+    }
+}
+
+/// Perpendicular distance between two nearly parallel lines, measured at the
+/// foot of the centre on their mean axis.
+fn pair_width(left: &LineHalf, right: &LineHalf) -> f32 {
+    let a = mean_angle(left.angle, right.angle).to_radians();
+    let (nx, ny) = (a.cos(), a.sin());
+    // Point on each line nearest the centre, projected on the mean normal.
+    let (l, r) = (left.normal(), right.normal());
+    let pl = (l.0 * left.rho * nx + l.1 * left.rho * ny) / (l.0 * nx + l.1 * ny).max(1e-3);
+    let pr = (r.0 * right.rho * nx + r.1 * right.rho * ny) / (r.0 * nx + r.1 * ny).max(1e-3);
+    pr - pl
+}
+
+fn mean_angle(a: f32, b: f32) -> f32 {
+    (a + (a + geometry::angle_diff_deg(b as f64, a as f64) as f32)) / 2.0
+}
+
+/// Two candidates share an edge or their interiors overlap.
+fn overlaps(a: &Candidate, b: &Candidate) -> bool {
+    let near = |x: &LineHalf, y: &LineHalf| {
+        geometry::angle_diff_deg(x.angle as f64, y.angle as f64).abs() < 6.0 && (x.rho - y.rho).abs() < 4.0
+    };
+    near(&a.left, &b.left) || near(&a.right, &b.right) || {
+        geometry::angle_diff_deg(a.left.angle as f64, b.left.angle as f64).abs() < 10.0
+            && a.left.rho < b.right.rho
+            && b.left.rho < a.right.rho
+    }
+}
+
+/// Length of `line`'s intersection with the w×h plane.
+fn visible_length(line: &LineHalf, w: usize, h: usize) -> f32 {
+    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    let (nx, ny) = line.normal();
+    let (px, py) = (cx + (nx * line.rho) as f64, cy + (ny * line.rho) as f64);
+    match geometry::clip_line(px, py, ny as f64, -nx as f64, w, h) {
+        Some(s) => ((s[2] - s[0]).hypot(s[3] - s[1])) as f32,
+        None => 0.0,
+    }
+}
+
+/// Total-least-squares line through centred points (x, y); `None` with fewer
+/// than 2 points. The result's normal is turned to agree with `like`.
+fn fit_line(pts: &[(f32, f32)], like: &LineHalf) -> Option<LineHalf> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = pts
+        .iter()
+        .fold((0f64, 0f64), |(a, b), &(x, y)| (a + x as f64, b + y as f64));
+    let (mx, my) = (mx / n, my / n);
+    let (mut sxx, mut sxy, mut syy) = (0f64, 0f64, 0f64);
+    for &(x, y) in pts {
+        let (u, v) = (x as f64 - mx, y as f64 - my);
+        sxx += u * u;
+        sxy += u * v;
+        syy += v * v;
+    }
+    // Direction = principal axis; normal perpendicular to it.
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let (dx, dy) = (theta.cos(), theta.sin());
+    let (mut nx, mut ny) = (-dy, dx);
+    let (lx, ly) = like.normal();
+    if nx * lx as f64 + ny * ly as f64 <= 0.0 {
+        nx = -nx;
+        ny = -ny;
+    }
+    // Keep the normal in the same half-plane convention as `like` (cos ≥ 0 or as given).
+    let angle = ny.atan2(nx).to_degrees();
+    let rho = mx * nx + my * ny;
+    Some(LineHalf {
+        angle: angle as f32,
+        rho: rho as f32,
+    })
+}

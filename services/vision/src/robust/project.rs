@@ -1,0 +1,279 @@
+//! Colour projection: from an RGB/BGR/gray frame to one half-resolution
+//! channel that keeps the pipe's contrast.
+//!
+//! Under water, red fades within metres, the water tints everything blue or
+//! green, and a pipe can differ from the bed more in hue than in brightness,
+//! so plain luma is often the wrong channel. The projection picks, per frame,
+//! the colour direction along which *local differences* vary most: the
+//! principal eigenvector of the covariance of colour differences between
+//! pixels 4 px apart (sampled on a sparse grid). Differences, not values, so
+//! that edges (the pipe's outline) decide the direction rather than slow
+//! lighting gradients. The projected channel is then normalised to a fixed
+//! spread (mean 128, standard deviation [`TARGET_STD`] grey levels, clamped to
+//! 0..=255), which undoes the loss of contrast in turbid water, and
+//! downsampled 2×2 by averaging (the mean of each 2×2 block).
+
+use pipetrack_common::{Frame, PixelFormat};
+
+use crate::Plane;
+
+/// Standard deviation of the normalised projection, grey levels.
+pub const TARGET_STD: f32 = 40.0;
+
+/// Spacing of the sampling grid for the colour statistics, pixels.
+const GRID: usize = 4;
+
+/// The channel weights and normalisation chosen for one frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    /// Weights for (R, G, B), unit length, signed so that their sum is ≥ 0.
+    pub weights: [f32; 3],
+    /// Mean of the projected values before normalisation.
+    pub mean: f32,
+    /// Standard deviation of the projected values before normalisation.
+    pub std: f32,
+}
+
+/// Chooses the projection for `frame` (see the module doc).
+///
+/// Gray frames get weight 1 on their single channel (reported as equal RGB
+/// weights). Flat frames (no colour difference anywhere) fall back to luma-like
+/// equal weights.
+pub fn choose_projection(frame: &Frame) -> Projection {
+    let (w, h) = (frame.width(), frame.height());
+    let bpp = frame.meta().format.bytes_per_pixel();
+    // Sums for the difference covariance (6 unique entries) and value stats.
+    let mut dsum = [0f64; 6];
+    let mut vsum = [0f64; 3];
+    let mut vsq = [0f64; 6];
+    let mut n = 0f64;
+    let mut nd = 0f64;
+    let order = channel_order(frame.meta().format);
+    let px = |row: &[u8], x: usize| -> [f64; 3] {
+        if bpp == 1 {
+            let v = row[x] as f64;
+            [v, v, v]
+        } else {
+            let p = &row[x * 3..x * 3 + 3];
+            [p[order[0]] as f64, p[order[1]] as f64, p[order[2]] as f64]
+        }
+    };
+    let mut y = 0;
+    while y < h {
+        let row = frame.row(y);
+        let below = (y + GRID < h).then(|| frame.row(y + GRID));
+        let mut x = 0;
+        while x < w {
+            let c = px(row, x);
+            accumulate_sq(&mut vsq, &c);
+            for k in 0..3 {
+                vsum[k] += c[k];
+            }
+            n += 1.0;
+            if x + GRID < w {
+                let r = px(row, x + GRID);
+                accumulate_sq(&mut dsum, &[r[0] - c[0], r[1] - c[1], r[2] - c[2]]);
+                nd += 1.0;
+            }
+            if let Some(b) = below {
+                let d = px(b, x);
+                accumulate_sq(&mut dsum, &[d[0] - c[0], d[1] - c[1], d[2] - c[2]]);
+                nd += 1.0;
+            }
+            x += GRID;
+        }
+        y += GRID;
+    }
+    let weights = if bpp == 1 || nd == 0.0 {
+        [1.0 / 3f32.sqrt(); 3]
+    } else {
+        principal_direction(&dsum.map(|s| s / nd))
+    };
+    // Projected mean and variance from the value moments.
+    let mean_c = vsum.map(|s| s / n.max(1.0));
+    let cov = cov_from_moments(&vsq, &mean_c, n.max(1.0));
+    let wd = weights.map(|v| v as f64);
+    let mean = wd[0] * mean_c[0] + wd[1] * mean_c[1] + wd[2] * mean_c[2];
+    let var = quad_form(&cov, &wd);
+    Projection {
+        weights,
+        mean: mean as f32,
+        std: var.max(0.0).sqrt() as f32,
+    }
+}
+
+/// Index of R, G, B within a pixel of `format`.
+fn channel_order(format: PixelFormat) -> [usize; 3] {
+    match format {
+        PixelFormat::Bgr8 => [2, 1, 0],
+        _ => [0, 1, 2],
+    }
+}
+
+/// Adds the outer product of `v` with itself to the 6 unique entries
+/// (xx, xy, xz, yy, yz, zz).
+fn accumulate_sq(s: &mut [f64; 6], v: &[f64; 3]) {
+    s[0] += v[0] * v[0];
+    s[1] += v[0] * v[1];
+    s[2] += v[0] * v[2];
+    s[3] += v[1] * v[1];
+    s[4] += v[1] * v[2];
+    s[5] += v[2] * v[2];
+}
+
+fn cov_from_moments(sq: &[f64; 6], m: &[f64; 3], n: f64) -> [f64; 6] {
+    [
+        sq[0] / n - m[0] * m[0],
+        sq[1] / n - m[0] * m[1],
+        sq[2] / n - m[0] * m[2],
+        sq[3] / n - m[1] * m[1],
+        sq[4] / n - m[1] * m[2],
+        sq[5] / n - m[2] * m[2],
+    ]
+}
+
+fn mat_vec(c: &[f64; 6], v: &[f64; 3]) -> [f64; 3] {
+    [
+        c[0] * v[0] + c[1] * v[1] + c[2] * v[2],
+        c[1] * v[0] + c[3] * v[1] + c[4] * v[2],
+        c[2] * v[0] + c[4] * v[1] + c[5] * v[2],
+    ]
+}
+
+fn quad_form(c: &[f64; 6], v: &[f64; 3]) -> f64 {
+    let m = mat_vec(c, v);
+    m[0] * v[0] + m[1] * v[1] + m[2] * v[2]
+}
+
+/// Principal eigenvector of a symmetric 3×3 matrix by power iteration from
+/// the gray direction; signed so the weights sum to ≥ 0.
+fn principal_direction(c: &[f64; 6]) -> [f32; 3] {
+    let mut v = [1.0 / 3f64.sqrt(); 3];
+    for _ in 0..32 {
+        let m = mat_vec(c, &v);
+        let norm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+        if norm < 1e-12 {
+            return [1.0 / 3f32.sqrt(); 3];
+        }
+        v = m.map(|x| x / norm);
+    }
+    if v[0] + v[1] + v[2] < 0.0 {
+        v = v.map(|x| -x);
+    }
+    v.map(|x| x as f32)
+}
+
+/// Projects `frame` with `p` and downsamples it 2×2 into `dst`
+/// (⌊W/2⌋ × ⌊H/2⌋; an odd last column or row is dropped).
+///
+/// Each output pixel is `clamp(round(128 + (Σ_c w_c·mean_c − mean)·TARGET_STD/std), 0, 255)`
+/// where `mean_c` is channel c's mean over the 2×2 block; computed in 16.16
+/// fixed point (weights rounded to 1/65536 after folding in the scale).
+pub fn project_downsample(frame: &Frame, p: &Projection, dst: &mut Plane) {
+    let (w2, h2) = (frame.width() / 2, frame.height() / 2);
+    dst.reset(w2, h2);
+    if w2 == 0 || h2 == 0 {
+        return;
+    }
+    let gain = TARGET_STD / p.std.max(1.0);
+    // Scale per channel for a 2×2 *sum* (hence /4), in 16.16 fixed point.
+    let fix = |v: f32| (v * 65536.0).round() as i32;
+    let bpp = frame.meta().format.bytes_per_pixel();
+    let order = channel_order(frame.meta().format);
+    let mut k = [0i32; 3];
+    if bpp == 1 {
+        let sum_w = p.weights.iter().sum::<f32>();
+        k[0] = fix(sum_w * gain / 4.0);
+    } else {
+        // order[ch] is the byte position of channel ch (R, G, B) in a pixel.
+        for (ch, &pos) in order.iter().enumerate() {
+            k[pos] = fix(p.weights[ch] * gain / 4.0);
+        }
+    }
+    let bias = fix(128.0 - p.mean * gain) + (1 << 15);
+    for y in 0..h2 {
+        let r0 = frame.row(2 * y);
+        let r1 = frame.row(2 * y + 1);
+        let out = dst.row_mut(y);
+        if bpp == 1 {
+            for (x, o) in out.iter_mut().enumerate() {
+                let s = r0[2 * x] as i32 + r0[2 * x + 1] as i32 + r1[2 * x] as i32 + r1[2 * x + 1] as i32;
+                *o = ((s * k[0] + bias) >> 16).clamp(0, 255) as u8;
+            }
+        } else {
+            for ((o, a), b) in out.iter_mut().zip(r0.chunks_exact(6)).zip(r1.chunks_exact(6)) {
+                let s0 = a[0] as i32 + a[3] as i32 + b[0] as i32 + b[3] as i32;
+                let s1 = a[1] as i32 + a[4] as i32 + b[1] as i32 + b[4] as i32;
+                let s2 = a[2] as i32 + a[5] as i32 + b[2] as i32 + b[5] as i32;
+                *o = ((s0 * k[0] + s1 * k[1] + s2 * k[2] + bias) >> 16).clamp(0, 255) as u8;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pipetrack_common::FrameBuf;
+
+    /// A frame whose left half is one colour and right half another.
+    fn two_tone(a: [u8; 3], b: [u8; 3], format: PixelFormat) -> FrameBuf {
+        let (w, h) = (64u32, 32u32);
+        let mut f = FrameBuf::new(w, h, format);
+        for y in 0..h as usize {
+            for x in 0..w as usize {
+                let c = if x < 32 { a } else { b };
+                let c = if format == PixelFormat::Bgr8 {
+                    [c[2], c[1], c[0]]
+                } else {
+                    c
+                };
+                f.data[(y * w as usize + x) * 3..][..3].copy_from_slice(&c);
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn picks_the_channel_that_carries_the_contrast() {
+        // Red and blue are equal on both sides; only green differs.
+        let f = two_tone([50, 60, 200], [50, 160, 200], PixelFormat::Rgb8);
+        let p = choose_projection(&f.view());
+        assert!(p.weights[1] > 0.99, "{:?}", p.weights);
+    }
+
+    #[test]
+    fn rgb_and_bgr_give_the_same_projection_and_output() {
+        let a = two_tone([200, 40, 10], [20, 90, 120], PixelFormat::Rgb8);
+        let b = two_tone([200, 40, 10], [20, 90, 120], PixelFormat::Bgr8);
+        let (pa, pb) = (choose_projection(&a.view()), choose_projection(&b.view()));
+        assert_eq!(pa, pb);
+        let (mut da, mut db) = (Plane::default(), Plane::default());
+        project_downsample(&a.view(), &pa, &mut da);
+        project_downsample(&b.view(), &pb, &mut db);
+        assert_eq!(da, db);
+        assert_eq!((da.width(), da.height()), (32, 16));
+    }
+
+    #[test]
+    fn output_is_normalised_around_128() {
+        let f = two_tone([10, 10, 10], [30, 30, 30], PixelFormat::Rgb8);
+        let p = choose_projection(&f.view());
+        let mut d = Plane::default();
+        project_downsample(&f.view(), &p, &mut d);
+        let (lo, hi) = (d.get(0, 0) as i32, d.get(31, 0) as i32);
+        // Two equal halves: ±1 standard deviation around 128.
+        assert!((lo - 88).abs() <= 1 && (hi - 168).abs() <= 1, "{lo} {hi}");
+    }
+
+    #[test]
+    fn odd_sizes_drop_the_last_column_and_row() {
+        let f = FrameBuf::from_vec(5, 3, PixelFormat::Gray8, vec![7; 15]).unwrap();
+        let p = choose_projection(&f.view());
+        let mut d = Plane::default();
+        project_downsample(&f.view(), &p, &mut d);
+        assert_eq!((d.width(), d.height()), (2, 1));
+        // A flat frame maps to mid-grey.
+        assert!(d.data().iter().all(|&v| v == 128), "{:?}", d.data());
+    }
+}
