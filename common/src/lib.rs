@@ -17,4 +17,6 @@ pub mod track;
 
 pub use camera::{CameraModel, FloorLine, FloorPoint};
 pub use config::{ConfigError, InvalidConfig};
-pub use track::{BodyDemand, LegSetpoint, MotionCommand, MotionMode, TrackState, TrackStatus, LEG_COUNT, TRACK_STATE_DIM};
+pub use track::{
+    BodyDemand, LegSetpoint, MotionCommand, MotionMode, TrackState, TrackStatus, LEG_COUNT, TRACK_STATE_DIM,
+};

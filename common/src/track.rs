@@ -169,10 +169,12 @@ pub struct MotionCommand {
     /// Fraction of the demanded wrench the legs deliver, 0..1 (1 unless saturated).
     pub wrench_scale: f32,
     /// Heading error: the pipe's direction on the floor relative to the
-    /// robot's heading, radians, + when the pipe turns right (0 when not following).
+    /// robot's heading, radians, + when the pipe turns right (0 when the track
+    /// has no usable estimate).
     pub heading_error_rad: f32,
     /// Cross-track error: lateral distance of the pipe axis from the robot's
-    /// centre, metres, + when the pipe is to the right (0 when not following).
+    /// centre, metres, + when the pipe is to the right (0 when the track has no
+    /// usable estimate).
     pub cross_track_m: f32,
     /// The body demand the mixer was given.
     pub demand: BodyDemand,

@@ -53,7 +53,8 @@ pub enum LossReason {
 /// 6. The hint for the next frame comes from predicting one frame interval
 ///    ahead (the last observed Δt clamped to 1 ms … 0.5 s, or
 ///    `nominal_frame_interval_s` before there is one): its windows are
-///    `hint_sigmas` × the predicted innovation std (the offset one converted
+///    `hint_sigmas` × the predicted innovation std (prediction covariance plus
+///    the measurement noise at confidence 1; the offset one converted
 ///    across the axis by |cos angle|), clamped to the configured min/max. The
 ///    hint is invalid when the status is Lost.
 ///
