@@ -52,29 +52,25 @@ pub fn to_gray(src: &[u8], width: usize, height: usize, stride: usize, format: P
     );
     let needed = stride * (height - 1) + row_bytes;
     assert!(src.len() >= needed, "image needs {needed} bytes, got {}", src.len());
-    // Weights in the order the bytes come in.
-    let (w0, w2) = match format {
-        PixelFormat::Bgr8 => (GRAY_WEIGHT_B, GRAY_WEIGHT_R),
-        PixelFormat::Rgb8 => (GRAY_WEIGHT_R, GRAY_WEIGHT_B),
-        PixelFormat::Gray8 => (0, 0),
-    };
     let rows = dst.data_mut().chunks_exact_mut(width);
     for (y, drow) in rows.enumerate() {
         let srow = &src[y * stride..y * stride + row_bytes];
-        if format == PixelFormat::Gray8 {
-            drow.copy_from_slice(srow);
-        } else {
-            gray_row(srow, drow, w0, w2);
+        // Weights in the order the bytes come in, as constants so the
+        // compiler can use 16-bit multiply-add instructions.
+        match format {
+            PixelFormat::Bgr8 => gray_row::<GRAY_WEIGHT_B, GRAY_WEIGHT_R>(srow, drow),
+            PixelFormat::Rgb8 => gray_row::<GRAY_WEIGHT_R, GRAY_WEIGHT_B>(srow, drow),
+            PixelFormat::Gray8 => drow.copy_from_slice(srow),
         }
     }
 }
 
-/// One row of three-byte pixels to gray; `w0`/`w2` weigh the first/last byte
+/// One row of three-byte pixels to gray; `W0`/`W2` weigh the first/last byte
 /// of each pixel, the middle one (green) weighs [`GRAY_WEIGHT_G`].
 #[inline]
-fn gray_row(src: &[u8], dst: &mut [u8], w0: u32, w2: u32) {
+fn gray_row<const W0: u32, const W2: u32>(src: &[u8], dst: &mut [u8]) {
     for (d, px) in dst.iter_mut().zip(src.chunks_exact(3)) {
-        let y = u32::from(px[0]) * w0 + u32::from(px[1]) * GRAY_WEIGHT_G + u32::from(px[2]) * w2;
+        let y = u32::from(px[0]) * W0 + u32::from(px[1]) * GRAY_WEIGHT_G + u32::from(px[2]) * W2;
         *d = ((y + (1 << (GRAY_SHIFT - 1))) >> GRAY_SHIFT) as u8;
     }
 }

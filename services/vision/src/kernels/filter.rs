@@ -29,8 +29,12 @@
 //! `16 − 2·log2 g`. When `g ≥ 16` (the `sigma = 0` kernels of size 3 and 5,
 //! among others) the vertical sums fit 16 bits and both passes run in `u16`
 //! lanes; otherwise the vertical pass runs in `u32` lanes. The symmetric
-//! taps are paired (`q_i·(a + b)`) to halve the multiplies. Inner loops are
-//! plain slice zips that the compiler vectorises.
+//! taps are paired (`q_i·(a + b)`) to halve the multiplies. The horizontal
+//! pass reads a copy of each row with its mirrored border pixels added, so
+//! its loop has no edge cases. Kernels of 3 and 5 taps have dedicated loops
+//! (zips of shifted slices), 7 to 15 taps a const-generic one, larger
+//! kernels a tap-by-tap loop; all are plain slice loops that the compiler
+//! vectorises.
 
 use crate::Plane;
 
@@ -253,52 +257,95 @@ pub fn gaussian_blur(src: &Plane, dst: &mut Plane, ksize: usize, sigma: f64, scr
         for (p, &c) in right.iter_mut().zip(&border_cols[r..]) {
             *p = srow[c];
         }
-        horizontal_row(padded, taps, hrow);
+        match k {
+            3 => horizontal_row_3(padded, taps, hrow),
+            5 => horizontal_row_5(padded, taps, hrow),
+            7 => horizontal_row_k::<7>(padded, taps, hrow),
+            9 => horizontal_row_k::<9>(padded, taps, hrow),
+            11 => horizontal_row_k::<11>(padded, taps, hrow),
+            13 => horizontal_row_k::<13>(padded, taps, hrow),
+            15 => horizontal_row_k::<15>(padded, taps, hrow),
+            _ => horizontal_row_any(padded, taps, hrow),
+        }
     }
 
-    // Vertical pass.
-    let round16 = if shift > 0 { 1u16 << (shift - 1) } else { 0 };
-    let wide = shift > 8; // g < 16: the vertical sums may exceed 16 bits
-    acc.resize(if wide { w } else { 0 }, 0);
+    // Vertical pass: 16-bit lanes when the reduced sums fit (g ≥ 16).
+    let wide = shift > 8;
     for (y, drow) in dst.data_mut().chunks_exact_mut(w).enumerate() {
         let row_of = |j: usize| {
             let sy = reflect101(y as isize + j as isize - r as isize, h);
             &horiz[sy * w..(sy + 1) * w]
         };
-        if wide {
-            vertical_row_u32(&row_of, taps, shift, acc, drow);
-        } else if k == 5 {
-            let rows = [row_of(0), row_of(1), row_of(2), row_of(3), row_of(4)];
-            vertical_row5_u16(rows, [taps[0], taps[1], taps[2]], shift, round16, drow);
-        } else {
-            vertical_row_u16(&row_of, taps, shift, round16, drow);
+        match (k, wide) {
+            (3, false) => vertical_row_3::<u16>(std::array::from_fn(row_of), taps, shift, drow),
+            (5, false) => vertical_row_5::<u16>(std::array::from_fn(row_of), taps, shift, drow),
+            (7, false) => vertical_row_k::<7, u16>(std::array::from_fn(row_of), taps, shift, drow),
+            (9, false) => vertical_row_k::<9, u16>(std::array::from_fn(row_of), taps, shift, drow),
+            (3, true) => vertical_row_3::<u32>(std::array::from_fn(row_of), taps, shift, drow),
+            (5, true) => vertical_row_5::<u32>(std::array::from_fn(row_of), taps, shift, drow),
+            (7, true) => vertical_row_k::<7, u32>(std::array::from_fn(row_of), taps, shift, drow),
+            (9, true) => vertical_row_k::<9, u32>(std::array::from_fn(row_of), taps, shift, drow),
+            (11, true) => vertical_row_k::<11, u32>(std::array::from_fn(row_of), taps, shift, drow),
+            (13, true) => vertical_row_k::<13, u32>(std::array::from_fn(row_of), taps, shift, drow),
+            (15, true) => vertical_row_k::<15, u32>(std::array::from_fn(row_of), taps, shift, drow),
+            _ => vertical_row_any(&row_of, taps, shift, acc, drow),
         }
     }
 }
 
-/// `out[x] = Σ_i taps[i] · padded[x + i]` in `u16`, pairing symmetric taps.
+/// Three-tap horizontal pass (`out[x] = t0·(p[x] + p[x+2]) + t1·p[x+1]`),
+/// written as zips of shifted slices, the form the compiler vectorises best.
 #[inline]
-fn horizontal_row(padded: &[u8], taps: &[u16], out: &mut [u16]) {
+fn horizontal_row_3(padded: &[u8], taps: &[u16], out: &mut [u16]) {
+    let n = out.len();
+    let (a, b, c) = (&padded[..n], &padded[1..n + 1], &padded[2..n + 2]);
+    let (t0, t1) = (taps[0], taps[1]);
+    for (((o, &a), &b), &c) in out.iter_mut().zip(a).zip(b).zip(c) {
+        *o = t0 * (u16::from(a) + u16::from(c)) + t1 * u16::from(b);
+    }
+}
+
+/// Five-tap horizontal pass, as [`horizontal_row_3`].
+#[inline]
+fn horizontal_row_5(padded: &[u8], taps: &[u16], out: &mut [u16]) {
+    let n = out.len();
+    let (a, b, c, d, e) = (
+        &padded[..n],
+        &padded[1..n + 1],
+        &padded[2..n + 2],
+        &padded[3..n + 3],
+        &padded[4..n + 4],
+    );
+    let (t0, t1, t2) = (taps[0], taps[1], taps[2]);
+    for (((((o, &a), &b), &c), &d), &e) in out.iter_mut().zip(a).zip(b).zip(c).zip(d).zip(e) {
+        *o = t0 * (u16::from(a) + u16::from(e)) + t1 * (u16::from(b) + u16::from(d)) + t2 * u16::from(c);
+    }
+}
+
+/// `out[x] = Σ_i taps[i] · padded[x + i]` in `u16` for a `K`-tap kernel,
+/// pairing the symmetric taps; one pass, vectorised across `x`.
+#[inline]
+fn horizontal_row_k<const K: usize>(padded: &[u8], taps: &[u16], out: &mut [u16]) {
+    let t: &[u16; K] = taps.try_into().expect("kernel size");
+    let n = out.len();
+    let p = &padded[..n + K - 1];
+    for (x, o) in out.iter_mut().enumerate() {
+        let win: &[u8; K] = p[x..x + K].try_into().expect("window");
+        let mut acc = t[K / 2] * u16::from(win[K / 2]);
+        for i in 0..K / 2 {
+            acc += t[i] * (u16::from(win[i]) + u16::from(win[K - 1 - i]));
+        }
+        *o = acc;
+    }
+}
+
+/// [`horizontal_row_k`] for any kernel size: one pass per tap pair.
+fn horizontal_row_any(padded: &[u8], taps: &[u16], out: &mut [u16]) {
     let n = out.len();
     let k = taps.len();
     let r = k / 2;
-    if k == 5 {
-        let (a, b, c, d, e) = (
-            &padded[..n],
-            &padded[1..n + 1],
-            &padded[2..n + 2],
-            &padded[3..n + 3],
-            &padded[4..n + 4],
-        );
-        let (t0, t1, t2) = (taps[0], taps[1], taps[2]);
-        for (((((o, &a), &b), &c), &d), &e) in out.iter_mut().zip(a).zip(b).zip(c).zip(d).zip(e) {
-            *o = t0 * (u16::from(a) + u16::from(e)) + t1 * (u16::from(b) + u16::from(d)) + t2 * u16::from(c);
-        }
-        return;
-    }
-    let tc = taps[r];
     for (o, &c) in out.iter_mut().zip(&padded[r..r + n]) {
-        *o = tc * u16::from(c);
+        *o = taps[r] * u16::from(c);
     }
     for (i, &t) in taps[..r].iter().enumerate() {
         let a = &padded[i..i + n];
@@ -309,58 +356,78 @@ fn horizontal_row(padded: &[u8], taps: &[u16], out: &mut [u16]) {
     }
 }
 
-/// Five-tap vertical pass in `u16` (reduced vertical sums fit 16 bits).
+/// Lane type of the vertical pass: `u16` when the reduced sums fit 16 bits,
+/// else `u32`.
+trait Lane: Copy + From<u16> + std::ops::Add<Output = Self> + std::ops::Mul<Output = Self> {
+    /// `((v + 2^(shift−1)) >> shift) as u8` (no rounding term for shift 0).
+    fn round_shift(v: Self, shift: u32) -> u8;
+}
+
+impl Lane for u16 {
+    #[inline(always)]
+    fn round_shift(v: Self, shift: u32) -> u8 {
+        let round = (1u16 << shift) >> 1;
+        ((v + round) >> shift) as u8
+    }
+}
+
+impl Lane for u32 {
+    #[inline(always)]
+    fn round_shift(v: Self, shift: u32) -> u8 {
+        let round = (1u32 << shift) >> 1;
+        ((v + round) >> shift) as u8
+    }
+}
+
+/// Three-tap vertical pass in lanes of `L`, as zips of the rows.
 #[inline]
-fn vertical_row5_u16(rows: [&[u16]; 5], t: [u16; 3], shift: u32, round: u16, out: &mut [u8]) {
+fn vertical_row_3<L: Lane>(rows: [&[u16]; 3], taps: &[u16], shift: u32, out: &mut [u8]) {
+    let [a, b, c] = rows;
+    let (t0, t1) = (L::from(taps[0]), L::from(taps[1]));
+    for (((o, &a), &b), &c) in out.iter_mut().zip(a).zip(b).zip(c) {
+        let v = t0 * (L::from(a) + L::from(c)) + t1 * L::from(b);
+        *o = L::round_shift(v, shift);
+    }
+}
+
+/// Five-tap vertical pass in lanes of `L`, as zips of the rows.
+#[inline]
+fn vertical_row_5<L: Lane>(rows: [&[u16]; 5], taps: &[u16], shift: u32, out: &mut [u8]) {
     let [a, b, c, d, e] = rows;
+    let (t0, t1, t2) = (L::from(taps[0]), L::from(taps[1]), L::from(taps[2]));
     for (((((o, &a), &b), &c), &d), &e) in out.iter_mut().zip(a).zip(b).zip(c).zip(d).zip(e) {
-        let v = t[0] * (a + e) + t[1] * (b + d) + t[2] * c;
-        *o = ((v + round) >> shift) as u8;
+        let v = t0 * (L::from(a) + L::from(e)) + t1 * (L::from(b) + L::from(d)) + t2 * L::from(c);
+        *o = L::round_shift(v, shift);
     }
 }
 
-/// Any-size vertical pass in `u16` (reduced vertical sums fit 16 bits).
+/// Vertical pass of a `K`-tap kernel over `K` horizontal-pass rows, in
+/// lanes of `L`; one pass, vectorised across `x`.
 #[inline]
-fn vertical_row_u16<'a>(row_of: &impl Fn(usize) -> &'a [u16], taps: &[u16], shift: u32, round: u16, out: &mut [u8]) {
-    let k = taps.len();
-    let r = k / 2;
-    // Accumulate in the output's place would lose bits; use a small
-    // fixed-size stack block instead of a heap row.
-    const BLOCK: usize = 256;
+fn vertical_row_k<const K: usize, L: Lane>(rows: [&[u16]; K], taps: &[u16], shift: u32, out: &mut [u8]) {
     let n = out.len();
-    let mut x0 = 0;
-    while x0 < n {
-        let x1 = (x0 + BLOCK).min(n);
-        let mut acc = [0u16; BLOCK];
-        let acc = &mut acc[..x1 - x0];
-        for (s, &v) in acc.iter_mut().zip(&row_of(r)[x0..x1]) {
-            *s = taps[r] * v;
+    let rows: [&[u16]; K] = std::array::from_fn(|j| &rows[j][..n]);
+    let t: [L; K] = std::array::from_fn(|j| L::from(taps[j]));
+    for (x, o) in out.iter_mut().enumerate() {
+        let mut v = t[K / 2] * L::from(rows[K / 2][x]);
+        for j in 0..K / 2 {
+            v = v + t[j] * (L::from(rows[j][x]) + L::from(rows[K - 1 - j][x]));
         }
-        for (j, &t) in taps[..r].iter().enumerate() {
-            let (ra, rb) = (&row_of(j)[x0..x1], &row_of(k - 1 - j)[x0..x1]);
-            for ((s, &a), &b) in acc.iter_mut().zip(ra).zip(rb) {
-                *s += t * (a + b);
-            }
-        }
-        for (o, &s) in out[x0..x1].iter_mut().zip(acc.iter()) {
-            *o = ((s + round) >> shift) as u8;
-        }
-        x0 = x1;
+        *o = L::round_shift(v, shift);
     }
 }
 
-/// Any-size vertical pass in `u32`.
-#[inline]
-fn vertical_row_u32<'a>(
+/// Vertical pass for any kernel size, accumulating in `u32` (`acc`: one row).
+fn vertical_row_any<'a>(
     row_of: &impl Fn(usize) -> &'a [u16],
     taps: &[u16],
     shift: u32,
-    acc: &mut [u32],
+    acc: &mut Vec<u32>,
     out: &mut [u8],
 ) {
     let k = taps.len();
     let r = k / 2;
-    let round = 1u32 << (shift - 1);
+    acc.resize(out.len(), 0);
     let tc = u32::from(taps[r]);
     for (s, &v) in acc.iter_mut().zip(row_of(r)) {
         *s = tc * u32::from(v);
@@ -372,7 +439,7 @@ fn vertical_row_u32<'a>(
         }
     }
     for (o, &s) in out.iter_mut().zip(acc.iter()) {
-        *o = ((s + round) >> shift) as u8;
+        *o = u32::round_shift(s, shift);
     }
 }
 
@@ -414,6 +481,65 @@ mod tests {
         assert_eq!(gaussian_ksize(0, 2.0), 13);
         assert_eq!(gaussian_ksize(0, 1.0), 7);
         assert_eq!(gaussian_ksize(5, 0.0), 5);
+    }
+
+    /// The fast paths (3/5-tap loops, const-generic 7…15, any-size loop;
+    /// `u16` and `u32` lanes) against the plain two-pass formula.
+    #[test]
+    fn every_path_matches_the_plain_formula() {
+        let mut seed = 99u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (seed >> 16) as u8
+        };
+        let mut s = GaussianScratch::default();
+        let mut d = Plane::default();
+        for &(w, h) in &[(1, 1), (2, 3), (5, 1), (1, 6), (9, 4), (40, 23)] {
+            let p = Plane::from_vec(w, h, (0..w * h).map(|_| rnd()).collect()).unwrap();
+            for (k, sigma) in [
+                (1, 0.0),
+                (3, 0.0),
+                (5, 0.0),
+                (5, 1.0),
+                (3, 0.5),
+                (7, 0.0),
+                (9, 0.0),
+                (11, 0.0),
+            ]
+            .into_iter()
+            .chain([(13, 0.0), (15, 3.0), (17, 0.0), (21, 4.0), (0, 2.0), (7, 5.0)])
+            {
+                let q = gaussian_kernel_q8(gaussian_ksize(k, sigma), sigma);
+                let r = q.len() as isize / 2;
+                let mut hz = vec![0u32; w * h];
+                for y in 0..h {
+                    for x in 0..w {
+                        hz[y * w + x] = q
+                            .iter()
+                            .enumerate()
+                            .map(|(i, &t)| {
+                                u32::from(t) * u32::from(p.get(reflect101(x as isize + i as isize - r, w), y))
+                            })
+                            .sum();
+                    }
+                }
+                gaussian_blur(&p, &mut d, k, sigma, &mut s);
+                for y in 0..h {
+                    for x in 0..w {
+                        let v: u32 = q
+                            .iter()
+                            .enumerate()
+                            .map(|(j, &t)| u32::from(t) * hz[reflect101(y as isize + j as isize - r, h) * w + x])
+                            .sum();
+                        assert_eq!(
+                            u32::from(d.get(x, y)),
+                            (v + (1 << 15)) >> 16,
+                            "{w}x{h} k{k} s{sigma} at {x},{y}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
