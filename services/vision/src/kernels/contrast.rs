@@ -51,16 +51,9 @@ fn round_to_u8(x: f32) -> u8 {
 /// `dst` is reset to the size of `src`.
 pub fn apply_lut(src: &Plane, lut: &[u8; 256], dst: &mut Plane) {
     dst.reset(src.width(), src.height());
-    let d = dst.data_mut();
-    let s = src.data();
-    let (dc, sc) = (d.chunks_exact_mut(8), s.chunks_exact(8));
-    for (d8, s8) in dc.zip(sc) {
-        for (o, &i) in d8.iter_mut().zip(s8) {
-            *o = lut[i as usize];
-        }
-    }
-    let tail = s.len() / 8 * 8;
-    for (o, &i) in d[tail..].iter_mut().zip(&s[tail..]) {
+    // A plain byte loop: each look-up is one load and one store, and the
+    // table stays in L1.
+    for (o, &i) in dst.data_mut().iter_mut().zip(src.data()) {
         *o = lut[i as usize];
     }
 }

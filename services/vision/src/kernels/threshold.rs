@@ -14,35 +14,34 @@ use crate::Plane;
 /// histogram: bin `v` is the number of bytes equal to `v`.
 ///
 /// `rows`: the slices to count, e.g. every row of a tile. The counting loop
-/// keeps four sub-histograms, so that runs of equal pixels do not serialise
-/// on one counter, and adds them up once at the end.
+/// spreads consecutive pixels over eight sub-histograms, so that runs of
+/// equal pixels (common in smooth images) do not wait on one counter's
+/// previous increment, and adds them up once at the end.
 pub fn histogram_rows<'a, I>(rows: I) -> [u32; 256]
 where
     I: IntoIterator<Item = &'a [u8]>,
 {
-    let mut sub = [[0u32; 256]; 4];
+    const SUB: usize = 8;
+    let mut sub = [[0u32; 256]; SUB];
     for row in rows {
-        let chunks = row.chunks_exact(8);
+        let chunks = row.chunks_exact(SUB);
         let rest = chunks.remainder();
         for c in chunks {
-            // One 8-byte load, eight increments spread over four tables.
+            // One 8-byte load, one increment in each sub-histogram.
             let v = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
-            sub[0][(v & 0xff) as usize] += 1;
-            sub[1][((v >> 8) & 0xff) as usize] += 1;
-            sub[2][((v >> 16) & 0xff) as usize] += 1;
-            sub[3][((v >> 24) & 0xff) as usize] += 1;
-            sub[0][((v >> 32) & 0xff) as usize] += 1;
-            sub[1][((v >> 40) & 0xff) as usize] += 1;
-            sub[2][((v >> 48) & 0xff) as usize] += 1;
-            sub[3][(v >> 56) as usize] += 1;
+            for (j, h) in sub.iter_mut().enumerate() {
+                h[((v >> (8 * j)) & 0xff) as usize] += 1;
+            }
         }
         for &p in rest {
             sub[0][p as usize] += 1;
         }
     }
     let mut hist = [0u32; 256];
-    for (i, h) in hist.iter_mut().enumerate() {
-        *h = sub[0][i] + sub[1][i] + sub[2][i] + sub[3][i];
+    for h in &sub {
+        for (t, &c) in hist.iter_mut().zip(h) {
+            *t += c;
+        }
     }
     hist
 }
