@@ -7,7 +7,9 @@
 //! `OUT_DIR/<level>_<i>_truth.png` (the clean frame with the mask tinted red
 //! and the true edge lines drawn in yellow), then renders TIMED (default 60)
 //! more frames per level and prints the mean and worst milliseconds per
-//! frame of `render` alone (one thread).
+//! frame of `render` alone (one thread; each frame rendered three times and
+//! the fastest kept, to damp interference from other processes), and the
+//! mean with the JPEG round trip switched off.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -71,25 +73,41 @@ fn main() {
             );
         }
     }
+    println!("render time per 640x480 frame (release, 1 thread; each frame timed 3x, best kept):");
     for level in Difficulty::ALL {
         let specs: Vec<SceneSpec> = (0..timed).map(|i| SceneSpec::random(50_000 + i, level)).collect();
         render(&specs[0], &mut out); // warm-up
-        let (mut total, mut worst) = (0.0f64, 0.0f64);
+        let (mut total, mut worst, mut total_nojpeg, mut jpeg_frames) = (0.0f64, 0.0f64, 0.0f64, 0);
         for s in &specs {
-            let t0 = Instant::now();
-            render(s, &mut out);
-            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            let ms = best_of_3(s, &mut out);
             total += ms;
             worst = worst.max(ms);
+            let mut nj = s.clone();
+            jpeg_frames += nj.sensor.jpeg_quality.take().is_some() as usize;
+            total_nojpeg += best_of_3(&nj, &mut out);
         }
+        let n = timed as f64;
         println!(
-            "{:>8}: {:.2} ms/frame mean, {:.2} ms worst over {} frames (640x480, release, 1 thread)",
+            "{:>8}: {:.2} ms mean, {:.2} ms worst over {} frames; {:.2} ms mean without the JPEG round trip \
+             (JPEG on {} of them)",
             level.name(),
-            total / timed as f64,
+            total / n,
             worst,
-            timed
+            timed,
+            total_nojpeg / n,
+            jpeg_frames
         );
     }
+}
+
+fn best_of_3(spec: &SceneSpec, out: &mut SynthFrame) -> f64 {
+    (0..3)
+        .map(|_| {
+            let t0 = Instant::now();
+            render(spec, out);
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Draws segment [x1, y1, x2, y2] in yellow (1 px, clipped).

@@ -180,7 +180,7 @@ pub(crate) fn render_floor(f: &FloorSpec, img: &mut LinearRgb, fs: &mut FloorScr
             let row_c = &fs.c[y * w..(y + 1) * w];
             let base = y as f32 * sa;
             for (x, ((a, &b), &c)) in row_a.iter_mut().zip(row_b).zip(row_c).enumerate() {
-                let ph = x as f32 * ca + base + wav * b;
+                let ph = x as i32 as f32 * ca + base + wav * b;
                 // Asymmetric profile: a steeper lee side than stoss side.
                 let p = sin_turns(ph) + 0.3 * sin_turns(2.0 * ph + 0.25);
                 *a += r.contrast * (0.8 + 0.35 * c) * p;
@@ -245,7 +245,7 @@ pub(crate) fn render_floor(f: &FloorSpec, img: &mut LinearRgb, fs: &mut FloorScr
             {
                 let pm = smoothstep(th - 0.06, th + 0.06, m);
                 let gr = (hash32((x as u32).wrapping_mul(0x632B_E5AB) ^ hb) >> 8) as f32 * (2.0 / 16_777_216.0) - 1.0;
-                let bl = sin_turns(x as f32 * ca + base + 3.0 * c + 25.0 * fine);
+                let bl = sin_turns(x as i32 as f32 * ca + base + 3.0 * c + 25.0 * fine);
                 let t = (0.8 + 0.2 * bl) * (1.0 + 0.3 * gr) * (1.0 + 0.8 * (m - th)) * (1.0 + 3.0 * fine);
                 *r += (p.colour[0] * t - *r) * pm;
                 *g += (p.colour[1] * t - *g) * pm;
@@ -414,7 +414,7 @@ fn render_tiles(t: &Tiles, f: &FloorSpec, img: &mut LinearRgb, fs: &mut FloorScr
         let [pr, pg, pb] = &mut img.planes;
         let (pr, pg, pb) = (&mut pr[range.clone()], &mut pg[range.clone()], &mut pb[range]);
         for (x, (((r, g), b), &a)) in pr.iter_mut().zip(pg.iter_mut()).zip(pb.iter_mut()).zip(ra).enumerate() {
-            let xx = x as f32 - cx;
+            let xx = x as i32 as f32 - cx;
             let u = xx * ca + yy * sa + t.phase_px[0];
             let v = -xx * sa + yy * ca + t.phase_px[1];
             let iu = (u * inv).floor();

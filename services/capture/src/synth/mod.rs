@@ -98,8 +98,7 @@ impl SynthFrame {
         }
     }
 
-    /// The linear clean image after the water model and exposure gain is not
-    /// kept; this is the per-pixel range map (m) used for the last frame.
+    /// The per-pixel range map (m, row-major W×H) of the last rendered frame.
     pub fn range(&self) -> &[f32] {
         &self.scratch.range
     }

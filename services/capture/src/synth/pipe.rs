@@ -161,17 +161,17 @@ fn band_px(b: &BandF, s0: f32, l0: f32, x: f32) -> Px {
 /// Burial weight in [0, 1] at axis parameter `s` and lateral offset `e`
 /// (1 = the floor shows instead of the pipe): the largest over the
 /// stretches of `smoothstep(from − ramp, from, s') · (1 − smoothstep(to,
-/// to + ramp, s'))` with `s' = s + ramp·(0.3 sin 2π(e/61 + from/100) +
-/// 0.12 sin 2π(e/19 + from/37))`, the wobble that keeps the sand's boundary
-/// from being a straight cut.
+/// to + ramp, s'))` with `s' = s + 0.25·ramp·sin 2π(e/53 + from/100) +
+/// 3·sin 2π(e/11 + from/37)` (px): a gentle bend plus a little roughness
+/// that keep the sand's boundary from being a straight cut.
 #[inline(always)]
 pub(crate) fn burial_weight(stretches: &[Burial], s: f32, e: f32) -> f32 {
     let mut b = 0.0f32;
     for st in stretches {
         let ramp = st.ramp_px.max(0.5);
-        let wob = 0.3 * sin_turns(e * (1.0 / 61.0) + st.from_px * 0.01)
-            + 0.12 * sin_turns(e * (1.0 / 19.0) + st.from_px * (1.0 / 37.0));
-        let ss = s + ramp * wob;
+        let ss = s
+            + 0.25 * ramp * sin_turns(e * (1.0 / 53.0) + st.from_px * 0.01)
+            + 3.0 * sin_turns(e * (1.0 / 11.0) + st.from_px * (1.0 / 37.0));
         let v = smoothstep(st.from_px - ramp, st.from_px, ss) * (1.0 - smoothstep(st.to_px, st.to_px + ramp, ss));
         b = b.max(v);
     }
@@ -229,7 +229,7 @@ pub(crate) fn render_pipe(
         let mrow = &mut mask[rs.clone()];
         let grow = if gon > 0.0 { &growth[rs.clone()] } else { &[][..] };
         for x in xa..xb {
-            let q = band_px(&bf, s0, l0, x as f32);
+            let q = band_px(&bf, s0, l0, x as i32 as f32);
             if q.dist > 2.0 * q.hw * sh_frac + 2.0 {
                 continue; // beyond the band and its shadow
             }
@@ -308,7 +308,7 @@ pub(crate) fn render_line(f: &LineFeature, img: &mut LinearRgb, spans: &mut Vec<
         let [pr, pg, pb] = &mut img.planes;
         let (pr, pg, pb) = (&mut pr[rs.clone()], &mut pg[rs.clone()], &mut pb[rs]);
         for x in xa..xb {
-            let q = band_px(&bf, s0, l0, x as f32);
+            let q = band_px(&bf, s0, l0, x as i32 as f32);
             let cov = (0.5 - q.dist).clamp(0.0, 1.0);
             if cov <= 0.0 {
                 continue;
@@ -349,7 +349,7 @@ pub(crate) fn render_shadow_edge(s: &ShadowEdge, img: &mut LinearRgb) {
         for (y, row) in p.chunks_exact_mut(w).take(h).enumerate() {
             let base = (y as f32 - cy) * sa - s.offset_px;
             for (x, v) in row.iter_mut().enumerate() {
-                let d = (x as f32 - cx) * ca + base;
+                let d = (x as i32 as f32 - cx) * ca + base;
                 *v *= 1.0 - s.strength * smoothstep(-soft, soft, d);
             }
         }

@@ -16,27 +16,35 @@ use super::rng::{mix64, Rng};
 pub type Rgb = [f32; 3];
 
 /// How hard a randomised scene is. Each level widens the parameter ranges of
-/// the one before it; see [`SceneSpec::random`] for the exact ranges.
+/// the one before it; the exact ranges are in [`SceneSpec::random_with`]'s
+/// source (one `match level` per parameter).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Difficulty {
-    /// Clean pool tiles or sand (mostly; the other floors appear mild), clear
-    /// water at 0.8–1.5 m, a straight high-contrast pipe, no shadow, burial,
-    /// occlusion or distractors, faint noise, no marine snow, JPEG only at
-    /// quality 85–95 on a third of frames.
+    /// Clean pool tiles or sand (80 %; the other floors appear with mild
+    /// texture), clear water (green attenuation ≈ 0.06–0.08/m) at 0.8–1.5 m,
+    /// a straight pipe whose luminance differs from the floor's by ≥ 1.8×,
+    /// no shadow, burial, occlusion, distractors or lane stripes, faint
+    /// noise, no marine snow, JPEG (quality 85–95) on a third of frames;
+    /// caustics on half of the pool / shallow frames.
     Easy,
     /// All floors with moderate texture, coastal-clear water, 1–2 px forward
-    /// scatter, gently curved pipes on half the frames, a cast shadow on most,
-    /// marine growth on some, rare occlusion, light snow, JPEG 70–95 on most.
+    /// scatter, gently curved pipes on half the frames, a cast shadow on 70 %,
+    /// marine growth on 30 %, occlusion on 10 %, lane stripes on 25 % and a
+    /// lane rope on 20 % of pools, 20–150 snow specks, JPEG 70–95 on 60 %.
     Medium,
-    /// Strong ripples and texture, turbid water, parallel distractors (shadow
-    /// edge, rope, thin second pipe, lane stripe parallel to the pipe), burial
-    /// over 10–40 % of the pipe in view, occlusion by rocks/fish, lower pipe
-    /// contrast, more noise and snow, JPEG 50–90.
+    /// Strong ripples and texture, turbid water, 2–4 px forward scatter;
+    /// distractors roughly parallel to the pipe (±10°): a shadow edge (35 %),
+    /// a rope (35 %), a thin second pipe (25 %), lane stripes on half the
+    /// pools, half of them parallel to the pipe (±8°); burial over 10–40 % of
+    /// the pipe in view on 60 %, occlusion by a rock or fish on 35 %, pipe
+    /// contrast down to 1.15×, 100–400 snow specks, JPEG 50–90 on 70 %.
     Hard,
-    /// Heavy turbidity (pipe/floor contrast ≈ 10–20 % of Easy), wide forward
-    /// scatter, dense marine snow, heavy burial (20–50 %), strong noise,
-    /// JPEG 40–70, distractors as Hard.
+    /// Heavy turbidity and backscatter (pipe/floor contrast ≈ 10–20 % of
+    /// Easy's; the test suite measures it), 4–8 px forward scatter, no
+    /// caustics, 400–1200 snow specks, burial over 20–50 % of the pipe on
+    /// 85 %, strong noise, JPEG 40–70 on 80 %, distractors and occlusion as
+    /// Hard.
     Extreme,
 }
 

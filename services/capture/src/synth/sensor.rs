@@ -5,6 +5,7 @@ use image::codecs::jpeg::{JpegDecoder, JpegEncoder};
 use image::{ExtendedColorType, ImageDecoder};
 use pipetrack_common::FrameBuf;
 
+use super::math::round_bits;
 use super::rng::{hash32, Rng};
 use super::scene::{Rgb, Snow};
 use super::water::LinearRgb;
@@ -12,7 +13,7 @@ use super::water::LinearRgb;
 /// Used entries of the sRGB table: index i stands for linear (i / 4096)².
 const LUT_N: usize = 4097;
 
-/// The linear → sRGB byte table, indexed by `round(√v · 4096)`; 65536 long so
+/// The linear → sRGB byte table, indexed by `√v · 4096` rounded; 65536 long so
 /// that any u16 index is in range (entries above 4096 repeat 255).
 #[derive(Clone, Debug)]
 pub(crate) struct SrgbLut(Box<[u8; 65536]>);
@@ -54,8 +55,9 @@ pub(crate) fn mean_luma(img: &LinearRgb) -> f64 {
 }
 
 /// Writes `gain × img` as sRGB RGB8 into `out` (same size; packed). Values
-/// are clamped to [0, 1] and looked up at `round(√v · 4096)` (computed per
-/// row into `idx`, a vectorisable pass, then gathered and interleaved).
+/// are clamped to [0, 1] and looked up at `√v · 4096` rounded to nearest
+/// (ties to even; computed per row into `idx` by a vectorisable pass, then
+/// gathered and interleaved).
 pub(crate) fn encode_srgb(img: &LinearRgb, gain: f32, lut: &SrgbLut, idx: &mut Vec<u16>, out: &mut FrameBuf) {
     let w = img.width;
     let lut: &[u8; 65536] = &lut.0;
@@ -67,7 +69,7 @@ pub(crate) fn encode_srgb(img: &LinearRgb, gain: f32, lut: &SrgbLut, idx: &mut V
         let (ig, ib) = rest.split_at_mut(w);
         for (ix, p) in [&mut *ir, &mut *ig, &mut *ib].into_iter().zip(&img.planes) {
             for (o, &v) in ix.iter_mut().zip(&p[y * w..(y + 1) * w]) {
-                *o = ((v * gain).clamp(0.0, 1.0).sqrt() * scale + 0.5) as u16;
+                *o = round_bits((v * gain).clamp(0.0, 1.0).sqrt() * scale) as u16;
             }
         }
         for (((px, &r), &g), &b) in dst.chunks_exact_mut(3).zip(ir.iter()).zip(ig.iter()).zip(ib.iter()) {

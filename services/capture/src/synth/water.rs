@@ -87,7 +87,8 @@ pub fn range_map(cam: &CameraSpec, width: usize, height: usize, out: &mut Vec<f3
     }
 }
 
-/// Scratch buffers of [`apply_water`], reused between calls.
+/// Scratch buffers of [`apply_water`], reused between calls (start from
+/// `WaterScratch::default()`).
 #[derive(Clone, Debug, Default)]
 pub struct WaterScratch {
     trans: [Vec<f32>; 3],
@@ -97,6 +98,7 @@ pub struct WaterScratch {
     col: Vec<f32>,
     rowg: Vec<f32>,
     pts: Vec<[f32; 2]>,
+    caus: Vec<f32>,
 }
 
 /// Applies the water model (module docs) to `img` in place.
@@ -134,7 +136,13 @@ pub fn apply_water(water: &WaterSpec, img: &mut LinearRgb, range: &[f32], scratc
     }
     let att = water.attenuation;
     let caus = water.caustics.as_ref();
-    let gw = caus.map_or(0, |c| caustic_points(c, w, h, &mut scratch.pts));
+    let w2 = match caus {
+        Some(c) => {
+            let gw = caustic_points(c, w, h, &mut scratch.pts);
+            caustics_plane(c, w, h, &scratch.pts, gw, &mut scratch.caus)
+        }
+        None => 0,
+    };
     for y in 0..h {
         let rs = y * w..(y + 1) * w;
         let rrow = &range[rs.clone()];
@@ -143,8 +151,21 @@ pub fn apply_water(water: &WaterSpec, img: &mut LinearRgb, range: &[f32], scratc
         let tmp = &mut scratch.tmp;
         tmp.clear();
         tmp.extend(scratch.col.iter().map(|&gx| lt.ambient + gy * gx));
-        if let Some(c) = caus {
-            caustics_row(c, y, &scratch.pts, gw, tmp);
+        if caus.is_some() {
+            // Bilinear from the half-resolution grid.
+            let (j, fy) = (y / 2, if y % 2 == 1 { 0.5 } else { 0.0 });
+            let (c0, c1) = (
+                &scratch.caus[j * w2..(j + 1) * w2],
+                &scratch.caus[(j + 1) * w2..(j + 2) * w2],
+            );
+            for (pair, i) in tmp.chunks_mut(2).zip(0..) {
+                let a = c0[i] + (c1[i] - c0[i]) * fy;
+                let b = c0[i + 1] + (c1[i + 1] - c0[i + 1]) * fy;
+                pair[0] *= a;
+                if let Some(v) = pair.get_mut(1) {
+                    *v *= 0.5 * (a + b);
+                }
+            }
         }
         let [t0, t1, t2] = &mut scratch.trans;
         let (t0, t1, t2) = (&mut t0[rs.clone()], &mut t1[rs.clone()], &mut t2[rs.clone()]);
@@ -220,41 +241,62 @@ fn caustic_points(c: &super::scene::Caustics, w: usize, h: usize, pts: &mut Vec<
     gw
 }
 
-/// Multiplies a row of illumination by the caustic pattern.
+/// The caustic illumination factor at image point (x, y) (see
+/// [`caustics_plane`] for the pattern).
+#[inline]
+fn caustic_at(c: &super::scene::Caustics, pts: &[[f32; 2]], gw: usize, x: f32, y: f32) -> f32 {
+    let inv = 1.0 / c.scale_px.max(4.0);
+    let (xf, yf) = (x * inv, y * inv);
+    let ph = c.phase;
+    let px = xf + 0.18 * sin_turns(0.53 * yf + 0.21 * ph) + 0.07 * sin_turns(1.7 * yf - 0.4 * ph);
+    let py = yf + 0.18 * sin_turns(0.47 * xf - 0.17 * ph + 0.3) + 0.07 * sin_turns(1.9 * xf + 0.3 * ph);
+    let (ix, iy) = (px.floor(), py.floor());
+    let (mut f1, mut f2) = (1e9f32, 1e9f32);
+    let base = (iy as isize + 2) as usize * gw + (ix as isize + 2) as usize;
+    for dj in 0..3 {
+        let row = base + dj * gw - gw;
+        for q in &pts[row - 1..row + 2] {
+            let (dx, dy) = (q[0] - px, q[1] - py);
+            let d = dx * dx + dy * dy;
+            // Keep the two smallest (plain comparisons: no NaN can occur).
+            let hi = if d > f1 { d } else { f1 };
+            f2 = if hi < f2 { hi } else { f2 };
+            f1 = if d < f1 { d } else { f1 };
+        }
+    }
+    let edge = (f2.sqrt() - f1.sqrt()) * (1.0 / 0.06);
+    let vary = 0.6 + 0.4 * sin_turns(0.31 * xf + 0.23 * yf + 0.05 * ph);
+    let net = vary / (1.0 + edge * edge);
+    (1.0 + c.strength * (2.5 * net - 0.45)).max(0.2)
+}
+
+/// Fills `out` with the caustic illumination factor on the half-resolution
+/// grid of image points (2i, 2j), i ≤ ⌈w/2⌉, j ≤ ⌈h/2⌉; returns its width.
+/// Pixels in between are interpolated bilinearly by [`apply_water`] (exact
+/// at even coordinates).
 ///
 /// The pattern is a Voronoi edge network: with the domain warped by slow
 /// sinusoids, `edge = √F2 − √F1` (the distances, in cells, to the nearest and
 /// second-nearest feature points among the 3×3 neighbouring cells) is small
 /// on the cell borders, which light up as `net = vary/(1 + (edge/0.06)²)`,
 /// `vary = 0.6 + 0.4 sin 2π(0.31x' + 0.23y' + 0.05·phase)` (x', y' in cells)
-/// making some lines brighter than others. The
-/// illumination factor is `max(1 + strength·(2.5·net − 0.45), 0.2)`.
-fn caustics_row(c: &super::scene::Caustics, y: usize, pts: &[[f32; 2]], gw: usize, e: &mut [f32]) {
-    let inv = 1.0 / c.scale_px.max(4.0);
-    let yf = y as f32 * inv;
-    let ph = c.phase;
-    let wy = 0.18 * sin_turns(0.53 * yf + 0.21 * ph) + 0.07 * sin_turns(1.7 * yf - 0.4 * ph);
-    for (x, v) in e.iter_mut().enumerate() {
-        let xf = x as f32 * inv;
-        let px = xf + wy;
-        let py = yf + 0.18 * sin_turns(0.47 * xf - 0.17 * ph + 0.3) + 0.07 * sin_turns(1.9 * xf + 0.3 * ph);
-        let (ix, iy) = (px.floor(), py.floor());
-        let (mut f1, mut f2) = (1e9f32, 1e9f32);
-        let base = (iy as isize + 2) as usize * gw + (ix as isize + 2) as usize;
-        for dj in 0..3 {
-            let row = base + dj * gw - gw;
-            for q in &pts[row - 1..row + 2] {
-                let (dx, dy) = (q[0] - px, q[1] - py);
-                let d = dx * dx + dy * dy;
-                f2 = f2.min(d.max(f1));
-                f1 = f1.min(d);
-            }
-        }
-        let edge = (f2.sqrt() - f1.sqrt()) * (1.0 / 0.06);
-        let vary = 0.6 + 0.4 * sin_turns(0.31 * xf + 0.23 * yf + 0.05 * ph);
-        let net = vary / (1.0 + edge * edge);
-        *v *= (1.0 + c.strength * (2.5 * net - 0.45)).max(0.2);
+/// making some lines brighter than others. The factor is
+/// `max(1 + strength·(2.5·net − 0.45), 0.2)`.
+fn caustics_plane(
+    c: &super::scene::Caustics,
+    w: usize,
+    h: usize,
+    pts: &[[f32; 2]],
+    gw: usize,
+    out: &mut Vec<f32>,
+) -> usize {
+    let (w2, h2) = (w.div_ceil(2) + 1, h.div_ceil(2) + 1);
+    out.clear();
+    for j in 0..h2 {
+        let y = (2 * j).min(h) as f32;
+        out.extend((0..w2).map(|i| caustic_at(c, pts, gw, (2 * i).min(w) as f32, y)));
     }
+    w2
 }
 
 /// Box filter along rows: each value becomes the mean of the `2r+1` values
