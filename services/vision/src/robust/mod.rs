@@ -37,10 +37,10 @@ pub mod project;
 
 use std::time::Instant;
 
-use pipetrack_common::{geometry, Detection, Frame, SearchHint, Segment, Stage};
+use pipetrack_common::{geometry, Detection, Frame, PixelFormat, SearchHint, Segment, Stage};
 use serde::{Deserialize, Serialize};
 
-use crate::kernels::{edges, filter};
+use crate::kernels::{edges, filter, morphology};
 use crate::Plane;
 use lines::{EdgePoint, LineVoter, Peak, Polarity};
 
@@ -57,8 +57,9 @@ pub struct RobustParams {
     /// Gradient noise floor: weakest edge ridge kept (L1 Sobel of the
     /// normalised projection).
     pub min_gradient: f32,
-    /// Keep at most this fraction of the ridge pixels (the strongest).
-    pub edge_fraction: f32,
+    /// Edge points are the ridge pixels stronger than this multiple of the
+    /// median gradient of the whole plane (and than `min_gradient`).
+    pub edge_median_factor: f32,
     /// Fewest edge points on a line for its peak to count, as a fraction of
     /// the shorter image side.
     pub min_line_fraction: f32,
@@ -69,6 +70,16 @@ pub struct RobustParams {
     /// Least interior-vs-side contrast at a station, grey levels of the
     /// normalised projection (its standard deviation is 40).
     pub min_contrast: f32,
+    /// Cross-profile shading (see [`Candidate::shading`]) at and above which
+    /// a band counts as fully cylinder-like; flatter bands lose up to half
+    /// their score and confidence.
+    pub full_shading: f32,
+    /// Fraction of the stations along the axis that must show the pipe for
+    /// full confidence (less is buried or occluded).
+    pub full_good_fraction: f32,
+    /// Shortest stretch of the pair inside the frame worth judging, as a
+    /// fraction of the shorter image side.
+    pub min_visible_length: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
@@ -83,11 +94,14 @@ impl Default for RobustParams {
             max_width_px: 260.0,
             max_taper_deg: 8.0,
             min_gradient: 28.0,
-            edge_fraction: 0.5,
+            edge_median_factor: 2.5,
             min_line_fraction: 0.06,
             max_peaks: 24,
             max_verified: 12,
             min_contrast: 5.0,
+            full_shading: 0.25,
+            full_good_fraction: 0.6,
+            min_visible_length: 0.45,
             min_confidence: 0.45,
             refine_band: 0.3,
         }
@@ -111,11 +125,15 @@ pub struct Candidate {
     pub contrast: f32,
     /// Smaller of the two edges' vote coverage (votes / visible length).
     pub coverage: f32,
-    /// Relative variation of the interior's cross profile (0 for a flat stripe).
+    /// Range of the interior's (3-tap smoothed) cross profile in the frame's
+    /// own grey levels, relative to the interior-vs-bed contrast there: a
+    /// shaded cylinder varies across, a painted stripe is flat (about 0).
     pub shading: f32,
     /// Whether the pair lies in the search hint's window.
     pub in_hint: bool,
-    /// The confidence verification gave it, before the runner-up ratio.
+    /// Ranking score (not saturating): good fraction × contrast × √coverage.
+    pub score: f32,
+    /// The confidence verification gave it, before the texture penalty.
     pub confidence: f32,
 }
 
@@ -136,10 +154,27 @@ impl LineHalf {
 }
 
 /// The robust detector and its reusable buffers.
+///
+/// It runs the whole search on up to two projections of the frame (the first
+/// and second principal colour directions, see [`project`]) and keeps the
+/// better pipe: a pipe that differs from the bed in hue more than in
+/// brightness shows in the second.
 #[derive(Debug, Default)]
 pub struct RobustDetector {
     params: RobustParams,
+    passes: [Pass; 2],
+    samples: Vec<f32>,
+    /// How many passes ran on the last frame, and which one won.
+    used: usize,
+    chosen: usize,
+}
+
+/// One projection's search: its planes, edge points, votes and candidates.
+#[derive(Debug, Default)]
+struct Pass {
     proj: Plane,
+    despeck: Plane,
+    morph: Plane,
     smooth: Plane,
     blur: filter::GaussianScratch,
     gx: edges::I16Plane,
@@ -167,24 +202,35 @@ impl RobustDetector {
         &self.params
     }
 
-    /// The candidates verified on the last frame, most confident first.
-    pub fn candidates(&self) -> &[Candidate] {
-        &self.candidates[..self.verified]
+    /// How many projections were searched on the last frame (1 for gray
+    /// frames, else 2).
+    pub fn passes(&self) -> usize {
+        self.used
     }
 
-    /// The accumulator peaks of the last frame, strongest first.
-    pub fn peaks(&self) -> &[Peak] {
-        &self.peaks
+    /// The projection whose pipe was chosen on the last frame.
+    pub fn chosen_pass(&self) -> usize {
+        self.chosen
     }
 
-    /// The edge points of the last frame (half-resolution plane).
-    pub fn edge_points(&self) -> &[EdgePoint] {
-        &self.points
+    /// The candidates verified in pass `k` of the last frame, best first.
+    pub fn candidates(&self, k: usize) -> &[Candidate] {
+        &self.passes[k].candidates[..self.passes[k].verified]
     }
 
-    /// The normalised half-resolution projection of the last frame.
-    pub fn projection(&self) -> &Plane {
-        &self.proj
+    /// The accumulator peaks of pass `k` of the last frame, strongest first.
+    pub fn peaks(&self, k: usize) -> &[Peak] {
+        &self.passes[k].peaks
+    }
+
+    /// The edge points of pass `k` of the last frame (half-resolution plane).
+    pub fn edge_points(&self, k: usize) -> &[EdgePoint] {
+        &self.passes[k].points
+    }
+
+    /// The normalised half-resolution projection of pass `k` of the last frame.
+    pub fn projection(&self, k: usize) -> &Plane {
+        &self.passes[k].proj
     }
 
     /// Detects the pipe in `frame`, searching the `hint` window first when it
@@ -198,56 +244,103 @@ impl RobustDetector {
             height: frame.meta().height,
             ..Default::default()
         };
-        self.verified = 0;
         let mut clock = Instant::now();
         let mut lap = |det: &mut Detection, stage: Stage| {
             let now = Instant::now();
             det.timings.add(stage, (now - clock).as_secs_f32() * 1e6);
             clock = now;
         };
-        let projection = project::choose_projection(frame);
-        project::project_downsample(frame, &projection, &mut self.proj);
+        let projections = project::choose_projections(frame, &mut self.samples);
+        self.used = if frame.meta().format == PixelFormat::Gray8 { 1 } else { 2 };
         lap(&mut det, Stage::Gray);
-        let (w, h) = (self.proj.width(), self.proj.height());
-        if w < 8 || h < 8 {
-            return det;
-        }
-        filter::gaussian_blur(&self.proj, &mut self.smooth, 5, 0.0, &mut self.blur);
-        lap(&mut det, Stage::Smooth);
-        self.find_edge_points();
-        lap(&mut det, Stage::Edges);
-        self.voter.reset(w, h);
-        self.voter.vote(&self.points);
-        self.voter.finish();
-        // Smoothed votes: 2 per point of a clean line.
-        let min_votes = 2 * (h.min(w) as f32 * self.params.min_line_fraction) as u32;
-        self.voter.peaks(min_votes, 2 * self.params.max_peaks, &mut self.peaks);
-        lap(&mut det, Stage::Lines);
         let hint_half = hint
             .filter(|h| h.valid)
             .map(|h| half_res_hint(h, frame.width(), frame.height()));
-        if let Some(best) = self.best_candidate(hint_half) {
-            if best.confidence >= self.params.min_confidence {
-                self.finish(&best, frame.width(), frame.height(), &mut det);
+        let mut best: Option<(usize, Candidate)> = None;
+        for k in 0..self.used {
+            let pass = &mut self.passes[k];
+            pass.verified = 0;
+            let found = pass.search(&self.params, frame, &projections[k], hint_half, &mut det, &mut lap);
+            if let Some(c) = found {
+                let better = match &best {
+                    None => true,
+                    Some((_, b)) => rank(&c, &self.params) > rank(b, &self.params),
+                };
+                if better {
+                    best = Some((k, c));
+                }
+            }
+        }
+        if let Some((k, c)) = best {
+            self.chosen = k;
+            if c.confidence >= self.params.min_confidence {
+                self.passes[k].finish(&self.params, &c, frame.width(), frame.height(), &mut det);
             } else {
-                det.confidence = best.confidence;
+                det.confidence = c.confidence;
             }
         }
         lap(&mut det, Stage::Pick);
         det
     }
+}
+
+/// The frame and a pass's projection, for sampling unclamped values.
+struct Raw<'a, 'f> {
+    frame: &'a Frame<'f>,
+    projection: &'a project::Projection,
+}
+
+/// Orders candidates from different passes: a passing candidate before a
+/// failing one, then by score.
+fn rank(c: &Candidate, params: &RobustParams) -> (bool, f32) {
+    (c.confidence >= params.min_confidence, c.score)
+}
+
+impl Pass {
+    /// The search on one projection, up to the best candidate.
+    fn search(
+        &mut self,
+        params: &RobustParams,
+        frame: &Frame,
+        projection: &project::Projection,
+        hint: Option<HintHalf>,
+        det: &mut Detection,
+        lap: &mut impl FnMut(&mut Detection, Stage),
+    ) -> Option<Candidate> {
+        project::project_downsample(frame, projection, &mut self.proj);
+        lap(det, Stage::Gray);
+        let (w, h) = (self.proj.width(), self.proj.height());
+        if w < 8 || h < 8 {
+            return None;
+        }
+        // Marine snow and gravel: bright and dark specks up to 3×3 half-res
+        // pixels go (opening, then closing); straight steps are unchanged.
+        morphology::open3x3(&self.proj, &mut self.despeck, &mut self.morph);
+        morphology::dilate3x3(&self.despeck, &mut self.morph);
+        morphology::erode3x3(&self.morph, &mut self.despeck);
+        filter::gaussian_blur(&self.despeck, &mut self.smooth, 5, 0.0, &mut self.blur);
+        lap(det, Stage::Smooth);
+        self.find_edge_points(params);
+        lap(det, Stage::Edges);
+        self.voter.reset(w, h);
+        self.voter.vote(&self.points);
+        self.voter.finish();
+        // Smoothed votes: 2 per point of a clean line.
+        let min_votes = 2 * (h.min(w) as f32 * params.min_line_fraction) as u32;
+        self.voter.peaks(min_votes, 2 * params.max_peaks, &mut self.peaks);
+        lap(det, Stage::Lines);
+        self.best_candidate(params, hint, &Raw { frame, projection })
+    }
 
     /// Sobel on the smoothed plane, non-maximum suppression, adaptive
     /// threshold; fills `self.points`.
-    fn find_edge_points(&mut self) {
+    fn find_edge_points(&mut self, params: &RobustParams) {
         let (w, h) = (self.smooth.width(), self.smooth.height());
         edges::sobel3x3(&self.smooth, &mut self.gx, &mut self.gy, edges::SobelBorder::Replicate);
         let (gx, gy) = (self.gx.data(), self.gy.data());
         self.mag.clear();
         self.mag
             .extend(gx.iter().zip(gy).map(|(&a, &b)| a.unsigned_abs() + b.unsigned_abs()));
-        // Ridge strengths histogram (NMS survivors), then the threshold.
-        let mut hist = [0u32; 256];
         let nms = |mag: &[u16], gx: &[i16], gy: &[i16], i: usize| -> bool {
             let m = mag[i];
             let (ax, ay) = (gx[i].unsigned_abs() as u32, gy[i].unsigned_abs() as u32);
@@ -263,26 +356,25 @@ impl RobustDetector {
             };
             m > a && m >= b
         };
-        let floor = self.params.min_gradient as u16;
-        for y in 2..h - 2 {
-            for x in 2..w - 2 {
-                let i = y * w + x;
-                if self.mag[i] >= floor && nms(&self.mag, gx, gy, i) {
-                    hist[(self.mag[i] >> 3).min(255) as usize] += 1;
-                }
-            }
+        // Threshold: a multiple of the median gradient over the whole plane
+        // (mostly bed: the frame's noise and texture level), never below the
+        // floor.
+        let mut hist = [0u32; 256];
+        for &m in &self.mag {
+            hist[(m >> 2).min(255) as usize] += 1;
         }
         let total: u32 = hist.iter().sum();
-        let keep = (total as f32 * self.params.edge_fraction) as u32;
         let mut acc = 0;
-        let mut cut = 0u16;
-        for b in (0..256).rev() {
-            acc += hist[b];
-            if acc >= keep {
-                cut = (b as u16) << 3;
+        let mut median = 0u16;
+        for (b, &n) in hist.iter().enumerate() {
+            acc += n;
+            if 2 * acc >= total {
+                median = ((b as u16) << 2) + 2;
                 break;
             }
         }
+        let floor = params.min_gradient as u16;
+        let cut = (median as f32 * params.edge_median_factor) as u16;
         let thresh = cut.max(floor);
         self.points.clear();
         for y in 2..h - 2 {
@@ -302,8 +394,8 @@ impl RobustDetector {
 
     /// Pairs the peaks, verifies the best pairs on the image, and returns the
     /// most confident (hinted candidates first when they verify).
-    fn best_candidate(&mut self, hint: Option<HintHalf>) -> Option<Candidate> {
-        let p = &self.params;
+    fn best_candidate(&mut self, params: &RobustParams, hint: Option<HintHalf>, raw: &Raw) -> Option<Candidate> {
+        let p = params;
         let (min_w, max_w) = (p.min_width_px / 2.0, p.max_width_px / 2.0);
         self.candidates.clear();
         self.verified = 0;
@@ -347,38 +439,49 @@ impl RobustDetector {
         // Verify the strongest pairs (and every hinted one among the strongest few dozen).
         self.candidates
             .sort_unstable_by(|x, y| y.in_hint.cmp(&x.in_hint).then(y.votes.cmp(&x.votes)));
-        let n = self.candidates.len().min(self.params.max_verified);
+        let n = self.candidates.len().min(params.max_verified);
         self.verified = n;
         for i in 0..n {
             let mut c = self.candidates[i];
-            self.verify(&mut c);
+            self.verify(params, raw, &mut c);
             self.candidates[i] = c;
         }
         let verified = &mut self.candidates[..n];
-        verified.sort_unstable_by(|x, y| y.confidence.total_cmp(&x.confidence));
-        // Runner-up ratio: a second, separate pair nearly as good (ripples,
-        // stripes, a tile grid) lowers the winner's confidence.
-        let best = *verified.first()?;
-        let runner = verified[1..]
+        verified.sort_unstable_by(|x, y| y.score.total_cmp(&x.score));
+        let passing = |c: &&Candidate| c.confidence >= params.min_confidence;
+        let best = *verified.iter().find(passing).or(verified.first())?;
+        let mut chosen = verified.iter().filter(|c| c.in_hint).find(passing).copied().unwrap_or(best);
+        // Texture: other separate pairs parallel to the winner and nearly as
+        // good (ripples, a tile grid, lane stripes) mean the winner is
+        // probably one of many.
+        let twins = verified
             .iter()
-            .filter(|c| !overlaps(c, &best))
-            .map(|c| c.confidence)
-            .fold(0.0f32, f32::max);
-        let hinted_best = verified
-            .iter()
-            .find(|c| c.in_hint && c.confidence >= self.params.min_confidence)
-            .copied();
-        let mut chosen = hinted_best.unwrap_or(best);
-        if hinted_best.is_none() || runner > chosen.confidence {
-            let ratio = (runner / chosen.confidence.max(1e-6)).min(1.0);
-            chosen.confidence *= 1.0 - 0.5 * ratio * ratio;
-        }
+            .filter(|c| {
+                !overlaps(c, &chosen)
+                    && geometry::angle_diff_deg(c.left.angle as f64, chosen.left.angle as f64).abs() < 4.0
+                    && c.score >= 0.6 * chosen.score
+            })
+            .count();
+        chosen.confidence *= match twins {
+            0 => 1.0,
+            1 => 0.85,
+            _ => 0.55,
+        };
         Some(chosen)
     }
 
     /// Samples the smoothed plane along the pair's axis and fills the
-    /// candidate's verification fields and confidence.
-    fn verify(&self, c: &mut Candidate) {
+    /// candidate's verification fields, ranking score and confidence.
+    ///
+    /// At each of 32 stations along the axis, across it: the interior is the
+    /// median of 7 samples spread over 15–85 % of the width (a highlight or
+    /// a dark rim inside the pipe does not move it); each side's *far*
+    /// exterior is the mean of samples 3 px to 3 px + 40 % of the width
+    /// beyond the edge. A station is good when the interior differs from
+    /// both far exteriors, in the pair's sense, by at least `min_contrast`:
+    /// a step to the bed on both sides. A tile between two grout lines fails
+    /// (beyond the grout lies another tile), as does a lone edge.
+    fn verify(&self, params: &RobustParams, raw: &Raw, c: &mut Candidate) {
         const STATIONS: usize = 32;
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
@@ -388,80 +491,125 @@ impl RobustDetector {
             let a = axis_angle.to_radians();
             (a.sin(), -a.cos())
         };
-        // Station t along the axis through the midpoint of the two lines'
-        // feet from the centre.
         let (nl, nr) = (c.left.normal(), c.right.normal());
-        let mid = (
-            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
-            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
-        );
+        let mid = ((nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0, (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0);
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let sample = |x: f32, y: f32| -> Option<f32> {
             let (xi, yi) = ((x + cx).round(), (y + cy).round());
             (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
         };
+        let raw_at = |x: f32, y: f32| -> Option<f32> {
+            let (xi, yi) = ((x + cx).round(), (y + cy).round());
+            if xi < 0.0 || yi < 0.0 {
+                return None;
+            }
+            project::block_value(raw.frame, raw.projection, xi as usize, yi as usize)
+        };
+        let mut raw_ext = 0f32;
         let mut valid = 0usize;
         let mut good = 0usize;
         let mut contrasts = [0f32; STATIONS];
-        let mut profile = [0f32; 5];
+        let mut profile = [0f32; 9];
+        let mut profiled = 0usize;
         for s in 0..STATIONS {
             let t = -reach + (s as f32 + 0.5) * (2.0 * reach / STATIONS as f32);
             let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
-            // Where the station's cross-line meets each edge line: solve n·(p + u·m) = ρ
-            // with m the axis's right normal.
+            // Where the station's cross-line p + u·m meets each edge line n·x = ρ.
             let m = (-dy, dx);
-            let cross = |n: (f32, f32), rho: f32| -> f32 {
-                let denom = n.0 * m.0 + n.1 * m.1;
-                (rho - (n.0 * px + n.1 * py)) / denom
-            };
+            let cross = |n: (f32, f32), rho: f32| -> f32 { (rho - (n.0 * px + n.1 * py)) / (n.0 * m.0 + n.1 * m.1) };
             let (ul, ur) = (cross(nl, c.left.rho), cross(nr, c.right.rho));
             let width = ur - ul;
             if width <= 1.0 {
                 continue;
             }
             let at = |u: f32| sample(px + u * m.0, py + u * m.1);
-            let gap = 2.0;
-            let side = (0.35 * width).clamp(2.0, 12.0);
-            let inner = [0.3f32, 0.5, 0.7].map(|f| at(ul + f * width));
-            let left = [gap, gap + side].map(|d| at(ul - d));
-            let right = [gap, gap + side].map(|d| at(ur + d));
-            let all = |v: &[Option<f32>]| v.iter().map(|x| x.ok_or(())).sum::<Result<f32, ()>>().ok();
-            let (Some(si), Some(sl), Some(sr)) = (all(&inner), all(&left), all(&right)) else {
-                continue;
+            let mut inner = [0f32; 7];
+            let mut ok = true;
+            for (k, v) in inner.iter_mut().enumerate() {
+                match at(ul + (0.15 + 0.7 * k as f32 / 6.0) * width) {
+                    Some(x) => *v = x,
+                    None => ok = false,
+                }
+            }
+            let far = 3.0 + 0.4 * width;
+            let side = |from: f32, dir: f32| -> Option<f32> {
+                let mut sum = 0.0;
+                for k in 0..4 {
+                    sum += at(from + dir * (3.0 + (far - 3.0) * k as f32 / 3.0))?;
+                }
+                Some(sum / 4.0)
             };
-            let (i_in, i_l, i_r) = (si / 3.0, sl / 2.0, sr / 2.0);
-            let cmin = (c.sign * (i_in - i_l)).min(c.sign * (i_in - i_r));
+            let (Some(sl), Some(sr)) = (side(ul, -1.0), side(ur, 1.0)) else { continue };
+            if !ok {
+                continue;
+            }
+            let mut sorted = inner;
+            sorted.sort_unstable_by(f32::total_cmp);
+            let i_in = sorted[3];
+            let cmin = (c.sign * (i_in - sl)).min(c.sign * (i_in - sr));
             contrasts[valid] = cmin;
             valid += 1;
-            if cmin >= self.params.min_contrast {
+            if cmin >= params.min_contrast {
                 good += 1;
             }
-            for (k, f) in [0.1f32, 0.3, 0.5, 0.7, 0.9].iter().enumerate() {
-                profile[k] += at(ul + f * width).unwrap_or(i_in);
+            if cmin >= params.min_contrast {
+                // Cross profile over the whole interior, rims included.
+                // Sampled in the frame's own grey levels (the normalised
+                // plane clamps a dark pipe flat).
+                let raw_u = |u: f32| raw_at(px + u * m.0, py + u * m.1);
+                let mut row = [0f32; 9];
+                let all = row.iter_mut().enumerate().all(|(k, v)| {
+                    raw_u(ul + (0.06 + 0.88 * k as f32 / 8.0) * width).map(|x| *v = x).is_some()
+                });
+                let ext = raw_u(ul - 3.0 - 0.2 * width).zip(raw_u(ur + 3.0 + 0.2 * width));
+                if let (true, Some((el, er))) = (all, ext) {
+                    for (p, r) in profile.iter_mut().zip(row) {
+                        *p += r;
+                    }
+                    raw_ext += (el + er) / 2.0;
+                    profiled += 1;
+                }
             }
         }
-        if valid < 4 {
+        // Too little of the pair is inside the frame to judge (a corner).
+        let spacing = 2.0 * reach / STATIONS as f32;
+        if valid < 4 || (valid as f32) * spacing < params.min_visible_length * w.min(h) as f32 {
             c.confidence = 0.0;
+            c.score = 0.0;
             return;
         }
+        // Contrast where the pipe shows: the 70th percentile over the
+        // stations (a pipe buried over half its length still shows).
         let cs = &mut contrasts[..valid];
         cs.sort_unstable_by(f32::total_cmp);
-        c.contrast = cs[valid / 2];
+        c.contrast = cs[(valid * 7) / 10];
         c.good_fraction = good as f32 / valid as f32;
-        let prof = profile.map(|v| v / valid as f32);
-        let (pmin, pmax) = prof
-            .iter()
-            .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-        c.shading = (pmax - pmin) / c.contrast.abs().max(1.0);
+        // Cylinder shading: a pipe lit from above is brighter along its middle
+        // than at its rims; a painted stripe is flat.
+        let prof = profile.map(|v| v / profiled.max(1) as f32);
+        let mut smooth3 = [0f32; 7];
+        for (k, v) in smooth3.iter_mut().enumerate() {
+            *v = (prof[k] + prof[k + 1] + prof[k + 2]) / 3.0;
+        }
+        let (lo, hi) = smooth3.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let mut sorted = prof;
+        sorted.sort_unstable_by(f32::total_cmp);
+        let raw_contrast = (sorted[4] - raw_ext / profiled.max(1) as f32).abs();
+        c.shading = if profiled == 0 { 0.0 } else { (hi - lo) / raw_contrast.max(1.0) };
         let length_l = visible_length(&c.left, w, h);
         let length_r = visible_length(&c.right, w, h);
         let cov_l = self.line_votes(&c.left, c.sign > 0.0) as f32 / (2.0 * length_l.max(1.0));
         let cov_r = self.line_votes(&c.right, c.sign < 0.0) as f32 / (2.0 * length_r.max(1.0));
         c.coverage = cov_l.min(cov_r);
         let sat = |v: f32, full: f32| (v / full).clamp(0.0, 1.0);
-        c.confidence = c.good_fraction.clamp(0.0, 1.0)
-            * sat(c.contrast, 3.0 * self.params.min_contrast).sqrt()
-            * sat(c.coverage, 0.35).sqrt();
+        // Ranking: more verified length, more contrast, better-covered edges.
+        // A flat band (a painted stripe) is trusted less than a shaded one.
+        let shaded = 0.5 + 0.5 * sat(c.shading, params.full_shading);
+        c.score = c.good_fraction * c.contrast.max(0.0) * c.coverage.clamp(0.0, 1.0).sqrt() * shaded;
+        c.confidence = sat(c.good_fraction, params.full_good_fraction)
+            * sat(c.contrast, 3.0 * params.min_contrast).sqrt()
+            * sat(c.coverage, 0.3).sqrt()
+            * shaded;
     }
 
     /// Votes the accumulator holds for `line` with the given polarity
@@ -480,9 +628,9 @@ impl RobustDetector {
 
     /// Refines the chosen pair's edges near the middle row and writes the
     /// measurement into `det` (full-resolution pixels).
-    fn finish(&mut self, c: &Candidate, width: usize, height: usize, det: &mut Detection) {
+    fn finish(&mut self, params: &RobustParams, c: &Candidate, width: usize, height: usize, det: &mut Detection) {
         let (w, h) = (self.smooth.width(), self.smooth.height());
-        let band = self.params.refine_band * h as f32;
+        let band = params.refine_band * h as f32;
         let mut edges_full = [[0f64; 4]; 2];
         for (k, line) in [c.left, c.right].iter().enumerate() {
             let rising = (c.sign > 0.0) == (k == 0);

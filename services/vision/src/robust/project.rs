@@ -20,6 +20,10 @@ use crate::Plane;
 /// Standard deviation of the normalised projection, grey levels.
 pub const TARGET_STD: f32 = 40.0;
 
+/// Smallest spread the normalisation divides by, grey levels (caps the gain
+/// at `TARGET_STD / MIN_STD`, so a featureless bed's noise is not blown up).
+pub const MIN_STD: f32 = 4.0;
+
 /// Spacing of the sampling grid for the colour statistics, pixels.
 const GRID: usize = 4;
 
@@ -28,25 +32,36 @@ const GRID: usize = 4;
 pub struct Projection {
     /// Weights for (R, G, B), unit length, signed so that their sum is ≥ 0.
     pub weights: [f32; 3],
-    /// Mean of the projected values before normalisation.
+    /// Median of the projected values before normalisation.
     pub mean: f32,
-    /// Standard deviation of the projected values before normalisation.
+    /// Robust spread (IQR / 1.349) of the projected values before normalisation.
     pub std: f32,
 }
 
-/// Chooses the projection for `frame` (see the module doc).
+/// Chooses the projection for `frame` (see the module doc): the first
+/// principal direction of the colour differences.
 ///
 /// Gray frames get weight 1 on their single channel (reported as equal RGB
 /// weights). Flat frames (no colour difference anywhere) fall back to luma-like
 /// equal weights.
 pub fn choose_projection(frame: &Frame) -> Projection {
+    choose_projections(frame, &mut Vec::new())[0]
+}
+
+/// The first and the second principal directions of the colour differences
+/// (the second is orthogonal to the first: the hue contrast that brightness
+/// hides), each with its normalisation. For gray frames both are the gray
+/// projection.
+///
+/// The normalisation is robust: `mean` is the median and `std` the
+/// interquartile range / 1.349 of the projected grid samples (at least
+/// [`MIN_STD`]), so marine snow and a few bright or dark blobs do not shrink
+/// the pipe's contrast. `samples` is scratch space, reused between frames.
+pub fn choose_projections(frame: &Frame, samples: &mut Vec<f32>) -> [Projection; 2] {
     let (w, h) = (frame.width(), frame.height());
     let bpp = frame.meta().format.bytes_per_pixel();
     // Sums for the difference covariance (6 unique entries) and value stats.
     let mut dsum = [0f64; 6];
-    let mut vsum = [0f64; 3];
-    let mut vsq = [0f64; 6];
-    let mut n = 0f64;
     let mut nd = 0f64;
     let order = channel_order(frame.meta().format);
     let px = |row: &[u8], x: usize| -> [f64; 3] {
@@ -65,11 +80,6 @@ pub fn choose_projection(frame: &Frame) -> Projection {
         let mut x = 0;
         while x < w {
             let c = px(row, x);
-            accumulate_sq(&mut vsq, &c);
-            for k in 0..3 {
-                vsum[k] += c[k];
-            }
-            n += 1.0;
             if x + GRID < w {
                 let r = px(row, x + GRID);
                 accumulate_sq(&mut dsum, &[r[0] - c[0], r[1] - c[1], r[2] - c[2]]);
@@ -84,22 +94,88 @@ pub fn choose_projection(frame: &Frame) -> Projection {
         }
         y += GRID;
     }
-    let weights = if bpp == 1 || nd == 0.0 {
-        [1.0 / 3f32.sqrt(); 3]
+    let gray = [1.0 / 3f32.sqrt(); 3];
+    let (first, second) = if bpp == 1 || nd == 0.0 {
+        (gray, gray)
     } else {
-        principal_direction(&dsum.map(|s| s / nd))
+        let d = dsum.map(|s| s / nd);
+        let v1 = principal_direction(&d);
+        (v1, second_direction(&d, &v1))
     };
-    // Projected mean and variance from the value moments.
-    let mean_c = vsum.map(|s| s / n.max(1.0));
-    let cov = cov_from_moments(&vsq, &mean_c, n.max(1.0));
-    let wd = weights.map(|v| v as f64);
-    let mean = wd[0] * mean_c[0] + wd[1] * mean_c[1] + wd[2] * mean_c[2];
-    let var = quad_form(&cov, &wd);
-    Projection {
-        weights,
-        mean: mean as f32,
-        std: var.max(0.0).sqrt() as f32,
+    let mut make = |weights: [f32; 3]| {
+        samples.clear();
+        let mut y = 0;
+        while y < h {
+            let row = frame.row(y);
+            let mut x = 0;
+            while x < w {
+                let c = px(row, x);
+                samples.push((weights[0] as f64 * c[0] + weights[1] as f64 * c[1] + weights[2] as f64 * c[2]) as f32);
+                x += GRID;
+            }
+            y += GRID;
+        }
+        let n = samples.len();
+        let mut at = |q: usize| *samples.select_nth_unstable_by(q.min(n - 1), f32::total_cmp).1;
+        let (q1, med, q3) = (at(n / 4), at(n / 2), at(3 * n / 4));
+        Projection { weights, mean: med, std: ((q3 - q1) / 1.349).max(MIN_STD) }
+    };
+    [make(first), make(second)]
+}
+
+/// The principal direction of `c` within the plane orthogonal to `v1`
+/// (power iteration with v₁ projected out at each step), signed so the
+/// weights sum to ≥ 0 (or the first non-zero weight is positive when they
+/// sum to 0).
+fn second_direction(c: &[f64; 6], v1: &[f32; 3]) -> [f32; 3] {
+    let u = v1.map(|x| x as f64);
+    let project_out = |v: [f64; 3]| {
+        let d = v[0] * u[0] + v[1] * u[1] + v[2] * u[2];
+        [v[0] - d * u[0], v[1] - d * u[1], v[2] - d * u[2]]
+    };
+    // Start from the axis least aligned with v1.
+    let k = (0..3).min_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs())).unwrap_or(0);
+    let mut v = [0.0; 3];
+    v[k] = 1.0;
+    v = project_out(v);
+    for _ in 0..32 {
+        let m = project_out(mat_vec(c, &v));
+        let norm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+        if norm < 1e-12 {
+            break;
+        }
+        v = m.map(|x| x / norm);
     }
+    let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-12);
+    v = v.map(|x| x / norm);
+    let sum = v[0] + v[1] + v[2];
+    if sum < -1e-9 || (sum.abs() <= 1e-9 && v[0] < 0.0) {
+        v = v.map(|x| -x);
+    }
+    v.map(|x| x as f32)
+}
+
+/// The projected value (before normalisation and clamping, so in the frame's
+/// own grey levels) of the 2×2 block behind half-resolution pixel (xh, yh);
+/// `None` outside the frame.
+pub fn block_value(frame: &Frame, p: &Projection, xh: usize, yh: usize) -> Option<f32> {
+    let (x, y) = (2 * xh, 2 * yh);
+    if x + 1 >= frame.width() || y + 1 >= frame.height() {
+        return None;
+    }
+    let bpp = frame.meta().format.bytes_per_pixel();
+    let order = channel_order(frame.meta().format);
+    let mut sum = 0.0;
+    for row in [frame.row(y), frame.row(y + 1)] {
+        for px in [&row[x * bpp..(x + 1) * bpp], &row[(x + 1) * bpp..(x + 2) * bpp]] {
+            sum += if bpp == 1 {
+                px[0] as f32 * (p.weights[0] + p.weights[1] + p.weights[2])
+            } else {
+                p.weights[0] * px[order[0]] as f32 + p.weights[1] * px[order[1]] as f32 + p.weights[2] * px[order[2]] as f32
+            };
+        }
+    }
+    Some(sum / 4.0)
 }
 
 /// Index of R, G, B within a pixel of `format`.
@@ -121,16 +197,6 @@ fn accumulate_sq(s: &mut [f64; 6], v: &[f64; 3]) {
     s[5] += v[2] * v[2];
 }
 
-fn cov_from_moments(sq: &[f64; 6], m: &[f64; 3], n: f64) -> [f64; 6] {
-    [
-        sq[0] / n - m[0] * m[0],
-        sq[1] / n - m[0] * m[1],
-        sq[2] / n - m[0] * m[2],
-        sq[3] / n - m[1] * m[1],
-        sq[4] / n - m[1] * m[2],
-        sq[5] / n - m[2] * m[2],
-    ]
-}
 
 fn mat_vec(c: &[f64; 6], v: &[f64; 3]) -> [f64; 3] {
     [
@@ -140,10 +206,6 @@ fn mat_vec(c: &[f64; 6], v: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
-fn quad_form(c: &[f64; 6], v: &[f64; 3]) -> f64 {
-    let m = mat_vec(c, v);
-    m[0] * v[0] + m[1] * v[1] + m[2] * v[2]
-}
 
 /// Principal eigenvector of a symmetric 3×3 matrix by power iteration from
 /// the gray direction; signed so the weights sum to ≥ 0.
@@ -262,8 +324,10 @@ mod tests {
         let mut d = Plane::default();
         project_downsample(&f.view(), &p, &mut d);
         let (lo, hi) = (d.get(0, 0) as i32, d.get(31, 0) as i32);
-        // Two equal halves: ±1 standard deviation around 128.
-        assert!((lo - 88).abs() <= 1 && (hi - 168).abs() <= 1, "{lo} {hi}");
+        // Two equal halves: the (upper) median is the bright half, which maps
+        // to 128; the dark half is one interquartile range (1.349 σ) below.
+        assert_eq!(hi, 128);
+        assert!((lo - (128 - 54)).abs() <= 1, "{lo} {hi}");
     }
 
     #[test]

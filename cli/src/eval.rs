@@ -1,0 +1,199 @@
+//! `pipetrack eval`: accuracy of the detectors on synthetic frames (exact
+//! truth) and labelled photos, with the OpenCV yardstick on the same frames.
+
+use std::path::{Path, PathBuf};
+
+use pipetrack_eval::synthetic::{self, CaseResult, CaseTruth, Summary};
+use pipetrack_eval::{judge, reference, Outcome, Tolerance};
+use pipetrack_vision::{Method, VisionParams};
+use serde::Serialize;
+
+/// Options of `pipetrack eval`.
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// Number of synthetic frames (the generator's standard mix; 0 for none).
+    #[arg(long, default_value_t = 300)]
+    synthetic: usize,
+    /// Seed of the synthetic set.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Label files of photo sets (labels.csv beside the images).
+    #[arg(long, value_name = "CSV", default_value = "data/real/labels.csv")]
+    labels: Vec<PathBuf>,
+    /// Detectors to evaluate.
+    #[arg(long, value_delimiter = ',', default_value = "robust,paper")]
+    method: Vec<Method>,
+    /// Also run the OpenCV yardstick (python3 with opencv-python-headless) on the same frames.
+    #[arg(long)]
+    reference: bool,
+    /// Print one JSON object per (set, method) instead of tables.
+    #[arg(long)]
+    json: bool,
+    /// Print every frame's outcome.
+    #[arg(long)]
+    details: bool,
+    /// Config file whose [vision] section sets the parameters.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct SummaryLine<'a> {
+    set: &'a str,
+    method: &'a str,
+    group: &'a str,
+    frames: usize,
+    pipe_frames: usize,
+    hits: usize,
+    hit_rate: f64,
+    no_pipe_frames: usize,
+    false_detections: usize,
+    false_rate: f64,
+    angle_rms_deg: f64,
+    offset_rms_px: f64,
+    median_ms: f64,
+}
+
+/// Runs the evaluation and prints the tables.
+pub fn run(args: &EvalArgs) -> Result<(), String> {
+    let base = crate::vision_params(args.config.as_ref(), None)?;
+    if args.synthetic > 0 {
+        let set = format!("synthetic n={} seed={}", args.synthetic, args.seed);
+        let mut all = Vec::new();
+        for &m in &args.method {
+            let params = VisionParams { method: m, ..base.clone() };
+            let bar = crate::detect::progress_bar(args.synthetic);
+            bar.set_message(format!("{} on synthetic frames", m.name()));
+            let results = synthetic::evaluate(&params, Tolerance::SYNTHETIC, synthetic::synthetic_cases(args.synthetic, args.seed), |_| bar.inc(1));
+            bar.finish_and_clear();
+            all.push((m.name().to_string(), results));
+        }
+        if args.reference {
+            all.push(("opencv".into(), reference_on_synthetic(args.synthetic, args.seed)?));
+        }
+        report(&set, &all, args);
+    }
+    for labels in &args.labels {
+        let set = labels.display().to_string();
+        let cases = synthetic::labelled_cases(labels)?;
+        let mut all = Vec::new();
+        for &m in &args.method {
+            let params = VisionParams { method: m, ..base.clone() };
+            let ok = cases.iter().filter_map(|c| c.as_ref().ok()).cloned();
+            all.push((m.name().to_string(), synthetic::evaluate(&params, Tolerance::REAL, ok, |_| {})));
+        }
+        for (file, e) in cases.iter().filter_map(|c| c.as_ref().err()) {
+            eprintln!("pipetrack: {file}: {e}");
+        }
+        if args.reference {
+            let dir = labels.parent().unwrap_or(Path::new("."));
+            let ok: Vec<_> = cases.iter().filter_map(|c| c.as_ref().ok()).collect();
+            let files: Vec<PathBuf> = ok.iter().map(|(f, _, _)| dir.join(f)).collect();
+            let refs = reference::run_reference(&files, 1)?;
+            let results = ok.iter().zip(refs).map(|((name, _, truth), r)| reference_case(name, truth, &r, Tolerance::REAL)).collect();
+            all.push(("opencv".into(), results));
+        }
+        report(&set, &all, args);
+    }
+    Ok(())
+}
+
+/// Writes the synthetic set as PNG to a temporary folder, runs the yardstick
+/// on it and judges its answers against the same truth.
+fn reference_on_synthetic(n: usize, seed: u64) -> Result<Vec<CaseResult>, String> {
+    let dir = std::env::temp_dir().join(format!("pipetrack-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let mut files = Vec::new();
+    let mut truths = Vec::new();
+    for (name, frame, truth) in synthetic::synthetic_cases(n, seed) {
+        let path = dir.join(format!("{name}.png"));
+        pipetrack_eval::images::save_png(&frame, &path)?;
+        files.push(path);
+        truths.push((name, truth));
+    }
+    let refs = reference::run_reference(&files, 1);
+    let _ = std::fs::remove_dir_all(&dir);
+    let refs = refs?;
+    Ok(truths.iter().zip(refs).map(|((name, truth), r)| reference_case(name, truth, &r, Tolerance::SYNTHETIC)).collect())
+}
+
+fn reference_case(name: &str, truth: &CaseTruth, r: &reference::ReferenceResult, tol: Tolerance) -> CaseResult {
+    let mut detection = pipetrack_common::Detection { found: r.pipe_found, ..Default::default() };
+    detection.angle_deg = r.angle_deg.unwrap_or(0.0) as f32;
+    detection.offset_px = r.offset_px.unwrap_or(f64::NAN) as f32;
+    detection.width_px = r.width_px.unwrap_or(0.0) as f32;
+    detection.timings.us[0] = (r.ms.get("total").copied().unwrap_or(0.0) * 1000.0) as f32;
+    let outcome = judge(&detection, truth.pipe, tol);
+    CaseResult { name: name.to_string(), truth: truth.clone(), detection, outcome }
+}
+
+fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
+    let mut groups: Vec<String> = all.iter().flat_map(|(_, r)| r.iter().map(|c| c.truth.group.clone())).collect();
+    groups.sort();
+    groups.dedup();
+    if !args.json {
+        println!("\n== {set}");
+        println!(
+            "{:<8} {:<22} {:>6} {:>6} {:>8} {:>7} {:>8} {:>8} {:>9} {:>8}",
+            "method", "group", "frames", "pipes", "hit rate", "no-pipe", "false", "angle°rms", "offset rms", "med ms"
+        );
+    }
+    for (method, results) in all {
+        let mut rows: Vec<(String, Summary)> = vec![("all".into(), synthetic::summarize(results))];
+        for g in &groups {
+            rows.push((g.clone(), synthetic::summarize(results.iter().filter(|r| &r.truth.group == g))));
+        }
+        for (group, s) in &rows {
+            if args.json {
+                let line = SummaryLine {
+                    set,
+                    method,
+                    group,
+                    frames: s.frames,
+                    pipe_frames: s.pipe_frames,
+                    hits: s.hits,
+                    hit_rate: s.hit_rate,
+                    no_pipe_frames: s.no_pipe_frames,
+                    false_detections: s.false_detections,
+                    false_rate: s.false_rate,
+                    angle_rms_deg: s.angle_rms_deg,
+                    offset_rms_px: s.offset_rms_px,
+                    median_ms: s.median_ms,
+                };
+                println!("{}", serde_json::to_string(&line).unwrap_or_default());
+            } else {
+                println!(
+                    "{:<8} {:<22} {:>6} {:>6} {:>7.1}% {:>7} {:>7.1}% {:>8.2} {:>9.2} {:>8.3}",
+                    method,
+                    group,
+                    s.frames,
+                    s.pipe_frames,
+                    100.0 * s.hit_rate,
+                    s.no_pipe_frames,
+                    100.0 * s.false_rate,
+                    s.angle_rms_deg,
+                    s.offset_rms_px,
+                    s.median_ms
+                );
+            }
+        }
+        if args.details && !args.json {
+            for r in results {
+                let d = &r.detection;
+                let extra = match r.outcome {
+                    Outcome::Hit { angle_err, offset_err } | Outcome::Wrong { angle_err, offset_err } => {
+                        format!("angle err {angle_err:+.1} offset err {}", offset_err.map_or("-".into(), |e| format!("{e:+.1}")))
+                    }
+                    _ => String::new(),
+                };
+                println!(
+                    "  {method:<7} {:<12} {:<22} {:<7} conf {:.2} {extra}",
+                    r.name,
+                    r.truth.group,
+                    r.outcome.name(),
+                    d.confidence
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,80 @@
+//! The detectors allocate nothing per frame once warmed up: a counting
+//! global allocator watches the steady-state calls.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use pipetrack_capture::synth;
+use pipetrack_common::SearchHint;
+use pipetrack_vision::{Method, PipeDetector, VisionParams};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn detectors_do_not_allocate_in_steady_state() {
+    // Frames of every difficulty (rendered before counting starts).
+    let frames: Vec<_> = synth::standard_set(12, 5)
+        .iter()
+        .map(|spec| {
+            let mut f = synth::SynthFrame::new(640, 480);
+            synth::render(spec, &mut f);
+            f.frame
+        })
+        .collect();
+    let hint = SearchHint {
+        valid: true,
+        angle_deg: 0.0,
+        offset_px: 0.0,
+        width_px: 60.0,
+        angle_tol_deg: 10.0,
+        offset_tol_px: 60.0,
+    };
+    for method in [Method::Robust, Method::Paper] {
+        let mut det = PipeDetector::new(&VisionParams {
+            method,
+            ..Default::default()
+        });
+        // Warm-up: buffers grow to their working size.
+        for _ in 0..2 {
+            for f in &frames {
+                det.detect(&f.view(), None);
+                det.detect(&f.view(), Some(&hint));
+            }
+        }
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let mut found = 0;
+        for f in &frames {
+            found += det.detect(&f.view(), None).found as usize;
+            found += det.detect(&f.view(), Some(&hint)).found as usize;
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert_eq!(
+            after - before,
+            0,
+            "{method:?}: {} allocations in {} steady-state frames",
+            after - before,
+            2 * frames.len()
+        );
+        // The frames were really processed (something was found in some of them).
+        assert!(found > 0, "{method:?} found nothing");
+    }
+}
