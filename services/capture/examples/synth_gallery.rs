@@ -8,8 +8,10 @@
 //! and the true edge lines drawn in yellow), then renders TIMED (default 60)
 //! more frames per level and prints the mean and worst milliseconds per
 //! frame of `render` alone (one thread; each frame rendered three times and
-//! the fastest kept, to damp interference from other processes), and the
-//! mean with the JPEG round trip switched off.
+//! the fastest kept, to damp interference from other processes) as
+//! wall-clock time and, on Linux, as the thread's CPU time (which excludes
+//! time the thread spent descheduled on a busy machine), and the same with
+//! the JPEG round trip switched off.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -73,41 +75,68 @@ fn main() {
             );
         }
     }
-    println!("render time per 640x480 frame (release, 1 thread; each frame timed 3x, best kept):");
+    println!(
+        "render time per 640x480 frame (release, 1 thread; each frame rendered 3x, fastest kept; \
+         wall-clock, and thread CPU time where /proc/thread-self/schedstat exists):"
+    );
     for level in Difficulty::ALL {
         let specs: Vec<SceneSpec> = (0..timed).map(|i| SceneSpec::random(50_000 + i, level)).collect();
         render(&specs[0], &mut out); // warm-up
-        let (mut total, mut worst, mut total_nojpeg, mut jpeg_frames) = (0.0f64, 0.0f64, 0.0f64, 0);
+        let mut sum = [0.0f64; 4]; // wall, cpu, wall without JPEG, cpu without JPEG
+        let (mut worst, mut jpeg_frames) = (0.0f64, 0);
         for s in &specs {
-            let ms = best_of_3(s, &mut out);
-            total += ms;
-            worst = worst.max(ms);
+            let (wall, cpu) = best_of_3(s, &mut out);
+            worst = worst.max(wall);
             let mut nj = s.clone();
             jpeg_frames += nj.sensor.jpeg_quality.take().is_some() as usize;
-            total_nojpeg += best_of_3(&nj, &mut out);
+            let (wall_nj, cpu_nj) = best_of_3(&nj, &mut out);
+            for (acc, v) in sum.iter_mut().zip([wall, cpu, wall_nj, cpu_nj]) {
+                *acc += v;
+            }
         }
         let n = timed as f64;
         println!(
-            "{:>8}: {:.2} ms mean, {:.2} ms worst over {} frames; {:.2} ms mean without the JPEG round trip \
-             (JPEG on {} of them)",
+            "{:>8}: wall {:.2} ms mean ({:.2} worst), CPU {:.2} ms; without the JPEG round trip \
+             (JPEG on {} of {}): wall {:.2}, CPU {:.2} ms",
             level.name(),
-            total / n,
+            sum[0] / n,
             worst,
+            sum[1] / n,
+            jpeg_frames,
             timed,
-            total_nojpeg / n,
-            jpeg_frames
+            sum[2] / n,
+            sum[3] / n
         );
     }
 }
 
-fn best_of_3(spec: &SceneSpec, out: &mut SynthFrame) -> f64 {
-    (0..3)
-        .map(|_| {
-            let t0 = Instant::now();
-            render(spec, out);
-            t0.elapsed().as_secs_f64() * 1e3
-        })
-        .fold(f64::INFINITY, f64::min)
+/// CPU time of the calling thread in ns (Linux), if available.
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// The fastest of three renders: (wall ms, CPU ms — wall when CPU time is
+/// unavailable).
+fn best_of_3(spec: &SceneSpec, out: &mut SynthFrame) -> (f64, f64) {
+    let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        let c0 = thread_cpu_ns();
+        let t0 = Instant::now();
+        render(spec, out);
+        let w = t0.elapsed().as_secs_f64() * 1e3;
+        let c = match (c0, thread_cpu_ns()) {
+            (Some(a), Some(b)) => (b - a) as f64 * 1e-6,
+            _ => w,
+        };
+        wall = wall.min(w);
+        cpu = cpu.min(c);
+    }
+    (wall, cpu)
 }
 
 /// Draws segment [x1, y1, x2, y2] in yellow (1 px, clipped).

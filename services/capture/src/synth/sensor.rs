@@ -5,7 +5,7 @@ use image::codecs::jpeg::{JpegDecoder, JpegEncoder};
 use image::{ExtendedColorType, ImageDecoder};
 use pipetrack_common::FrameBuf;
 
-use super::math::round_bits;
+use super::math::{fast_exp, round_bits};
 use super::rng::{hash32, Rng};
 use super::scene::{Rgb, Snow};
 use super::water::LinearRgb;
@@ -116,7 +116,7 @@ pub(crate) fn add_snow(snow: &Snow, seed: u64, veil: Rgb, img: &mut LinearRgb) {
                 let (dx, dy) = (xx as f32 - x, yy as f32 - y);
                 let r2 = dx * dx + dy * dy;
                 let v = if blurred {
-                    peak * (-0.5 * r2 / (sigma * sigma)).exp()
+                    peak * fast_exp(-0.5 * r2 / (sigma * sigma))
                 } else {
                     peak * (0.5 * d + 0.5 - r2.sqrt()).clamp(0.0, 1.0)
                 };
