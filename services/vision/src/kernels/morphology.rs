@@ -34,6 +34,10 @@ fn morph3x3<const MIN: bool>(src: &Plane, dst: &mut Plane) {
     if w == 0 || h == 0 {
         return;
     }
+    // t[1..=n]: vertical extreme of columns x0..x1 of a block; t[0], t[n+1]:
+    // of the neighbouring columns, or a copy of the edge column at the image
+    // border (again neutral). Every element read is written first.
+    let mut t = [0u8; BLOCK + 2];
     for (y, drow) in dst.data_mut().chunks_exact_mut(w).enumerate() {
         // Outside rows are ignored: repeating the edge row is the same thing
         // for a minimum or maximum.
@@ -44,10 +48,6 @@ fn morph3x3<const MIN: bool>(src: &Plane, dst: &mut Plane) {
         while x0 < w {
             let x1 = (x0 + BLOCK).min(w);
             let n = x1 - x0;
-            // t[1..=n]: vertical extreme of columns x0..x1; t[0], t[n+1]: of
-            // the neighbouring columns, or a copy of the edge column at the
-            // image border (again neutral).
-            let mut t = [0u8; BLOCK + 2];
             let col = |x: usize| pick::<MIN>(pick::<MIN>(up[x], mid[x]), down[x]);
             for (((o, &a), &b), &c) in t[1..=n]
                 .iter_mut()
@@ -59,8 +59,8 @@ fn morph3x3<const MIN: bool>(src: &Plane, dst: &mut Plane) {
             }
             t[0] = if x0 == 0 { t[1] } else { col(x0 - 1) };
             t[n + 1] = if x1 == w { t[n] } else { col(x1) };
-            let t = &t[..n + 2];
-            for (((o, &a), &b), &c) in drow[x0..x1].iter_mut().zip(t).zip(&t[1..]).zip(&t[2..]) {
+            let tb = &t[..n + 2];
+            for (((o, &a), &b), &c) in drow[x0..x1].iter_mut().zip(tb).zip(&tb[1..]).zip(&tb[2..]) {
                 *o = pick::<MIN>(pick::<MIN>(a, b), c);
             }
             x0 = x1;
