@@ -1,9 +1,12 @@
 //! What the vision stage says about one frame, and what the tracker tells it
 //! to look for next.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 /// A line segment in image pixels, [x1, y1] to [x2, y2].
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.Segment.v1")]
 pub struct Segment {
     pub x1: f32,
     pub y1: f32,
@@ -82,7 +85,8 @@ impl Stage {
 
 /// Time spent in each [`Stage`], microseconds (0 for stages a detector skips).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.StageTimings.v1")]
 pub struct StageTimings {
     pub us: [f32; Stage::COUNT],
 }
@@ -102,7 +106,8 @@ impl StageTimings {
 /// The detector's result for one frame, fixed-size so it can travel as a
 /// zero-copy message.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.Detection.v1")]
 pub struct Detection {
     /// Sequence number of the frame this is about.
     pub seq: u64,
@@ -130,7 +135,8 @@ pub struct Detection {
 /// Where the tracker expects the pipe in the next frame. The detector searches
 /// there first and falls back to the whole frame.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.SearchHint.v1")]
 pub struct SearchHint {
     /// Whether the hint holds anything; a detector ignores an invalid hint.
     pub valid: bool,

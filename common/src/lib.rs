@@ -1,7 +1,9 @@
 //! What the pipetrack stages share: frame and message types, the image
-//! geometry convention, and configuration loading.
+//! geometry convention, configuration loading, the topics the stage
+//! processes exchange over iceoryx2 ([`topics`], [`ipc`]) and the runtime
+//! every stage binary shares ([`stage`]).
 //!
-//! Nothing here runs a stage; every stage crate and the `pipetrack` command
+//! Nothing here runs a stage's logic; every stage crate and the `pipetrack` command
 //! depend on it, and it depends on no stage.
 
 pub mod detection;
@@ -13,6 +15,9 @@ pub use frame::{Frame, FrameBuf, FrameError, FrameMeta, PixelFormat};
 
 pub mod camera;
 pub mod config;
+pub mod ipc;
+pub mod stage;
+pub mod topics;
 pub mod track;
 
 pub use camera::{CameraModel, FloorLine, FloorPoint};
@@ -20,3 +25,6 @@ pub use config::{ConfigError, InvalidConfig};
 pub use track::{
     BodyDemand, LegSetpoint, MotionCommand, MotionMode, TrackState, TrackStatus, LEG_COUNT, TRACK_STATE_DIM,
 };
+
+/// The iceoryx2 crate every stage uses (one version for the workspace).
+pub use iceoryx2;

@@ -4,6 +4,8 @@
 //! All types are `#[repr(C)]`, fixed-size and `Copy` so they can travel as
 //! zero-copy messages.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 use crate::detection::SearchHint;
 
 /// Number of filter states: angle, offset, width and their rates.
@@ -63,7 +65,8 @@ impl TrackStatus {
 /// State order everywhere (covariance diagonal): angle (deg), offset (px),
 /// width (px), angle rate (deg/s), offset rate (px/s), width rate (px/s).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.TrackState.v1")]
 pub struct TrackState {
     /// Sequence number of the frame this is about (the detection's).
     pub seq: u64,
@@ -132,7 +135,8 @@ impl MotionMode {
 
 /// Planar body-velocity demand, robot frame (x forward, y right, z down).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.BodyDemand.v1")]
 pub struct BodyDemand {
     /// Forward speed, m/s.
     pub surge_mps: f32,
@@ -144,7 +148,8 @@ pub struct BodyDemand {
 
 /// One leg's setpoint: its two joint angles and its jet's thrust.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.LegSetpoint.v1")]
 pub struct LegSetpoint {
     /// Joint 1, hip yaw about the vertical, radians.
     pub hip_yaw_rad: f32,
@@ -156,7 +161,8 @@ pub struct LegSetpoint {
 
 /// The motion stage's output for one frame.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.MotionCommand.v1")]
 pub struct MotionCommand {
     /// Sequence number of the frame (the track state's).
     pub seq: u64,
@@ -180,6 +186,22 @@ pub struct MotionCommand {
     pub demand: BodyDemand,
     /// Per-leg setpoints, in the order of the configured leg azimuths.
     pub legs: [LegSetpoint; LEG_COUNT],
+}
+
+// SAFETY: both enums are `#[repr(u8)]` with no fields, so their layout is
+// one byte in every process built from this source. Only pipetrack's own
+// stages write them (from these same definitions), so a receiver never sees
+// a byte that is not one of the listed discriminants.
+unsafe impl ZeroCopySend for TrackStatus {
+    unsafe fn type_name() -> &'static str {
+        "pipetrack.TrackStatus.v1"
+    }
+}
+// SAFETY: as for `TrackStatus` above.
+unsafe impl ZeroCopySend for MotionMode {
+    unsafe fn type_name() -> &'static str {
+        "pipetrack.MotionMode.v1"
+    }
 }
 
 #[cfg(test)]
