@@ -5,6 +5,12 @@
 //! (ρ 1 px, θ 1°, threshold 60, minimum length 60, maximum gap 10) → the two
 //! pipe edges → angle, offset and width.
 //!
+//! The smoothing filter and the threshold method can be swapped
+//! ([`PaperParams::filter`]: box, median, Gaussian or bilateral;
+//! [`PaperParams::threshold`]: Otsu or Kapur's maximum entropy) to compare
+//! them in the same chain (`pipetrack bench filters` / `thresholds`); the
+//! defaults are the source system's.
+//!
 //! Every kernel is the bit-exact counterpart of the OpenCV call the source
 //! system used (see [`crate::kernels`]). The study does not say how it picks
 //! the two edges from the Hough segments; this module uses the rule of the
@@ -20,7 +26,9 @@ use std::time::Instant;
 use pipetrack_common::{geometry, Detection, Frame, Segment, Stage};
 use serde::{Deserialize, Serialize};
 
-use crate::kernels::{color, contrast, edges, filter, hough, morphology, threshold};
+use crate::kernels::entropy::ThresholdMethod;
+use crate::kernels::smooth::{SmoothFilter, Smoother};
+use crate::kernels::{color, contrast, edges, hough, morphology, threshold};
 use crate::Plane;
 
 /// Parameters of the paper chain (config section `[vision.paper]`); the
@@ -28,8 +36,14 @@ use crate::Plane;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PaperParams {
-    /// Gaussian kernel size (odd).
-    pub gaussian_ksize: usize,
+    /// Smoothing filter after equalisation (config: `filter = { kind =
+    /// "gaussian", ksize = 5 }`; kinds `gaussian`, `box`, `median` with
+    /// `ksize`, `bilateral` with `d`, `sigma_color`, `sigma_space`).
+    /// Default: Gaussian 5×5.
+    pub filter: SmoothFilter,
+    /// How the binarisation threshold is chosen (`"otsu"`, the default, or
+    /// `"max_entropy"`).
+    pub threshold: ThresholdMethod,
     /// Canny's low and high thresholds.
     pub canny_low: f64,
     pub canny_high: f64,
@@ -48,7 +62,8 @@ pub struct PaperParams {
 impl Default for PaperParams {
     fn default() -> Self {
         Self {
-            gaussian_ksize: 5,
+            filter: SmoothFilter::Gaussian { ksize: 5 },
+            threshold: ThresholdMethod::Otsu,
             canny_low: 50.0,
             canny_high: 150.0,
             hough_threshold: 60,
@@ -71,7 +86,7 @@ pub struct PaperDetector {
     opened: Plane,
     scratch: Plane,
     edges: Plane,
-    blur: filter::GaussianScratch,
+    smoother: Smoother,
     canny: edges::Canny,
     hough: hough::ProbabilisticHough,
     segments: Vec<hough::LineSegment>,
@@ -112,15 +127,9 @@ impl PaperDetector {
         lap(&mut det, Stage::Gray);
         contrast::equalize_hist(&self.gray, &mut self.equalized);
         lap(&mut det, Stage::Equalize);
-        filter::gaussian_blur(
-            &self.equalized,
-            &mut self.blurred,
-            p.gaussian_ksize,
-            0.0,
-            &mut self.blur,
-        );
+        self.smoother.apply(&p.filter, &self.equalized, &mut self.blurred);
         lap(&mut det, Stage::Smooth);
-        let t = threshold::otsu_threshold(&self.blurred);
+        let t = p.threshold.threshold(&self.blurred);
         threshold::binarize(&self.blurred, t, &mut self.binary);
         lap(&mut det, Stage::Threshold);
         morphology::open3x3(&self.binary, &mut self.opened, &mut self.scratch);
