@@ -46,6 +46,17 @@ fn round_to_u8(x: f32) -> u8 {
     x.round_ties_even().clamp(0.0, 255.0) as u8
 }
 
+/// [`round_to_u8`] for `0 ≤ x < 2^23`, in a form the compiler vectorises:
+/// adding 2^23 makes the float hardware round `x` to an integer, half to
+/// even (the default rounding mode), and that integer is the low mantissa
+/// bits. Checked equal to [`round_to_u8`] for every `f32` in `[0, 300)`
+/// when written; a unit test re-checks the floats near every rounding
+/// boundary.
+#[inline]
+fn round_nonneg_to_u8(x: f32) -> u8 {
+    ((x + 8_388_608.0).to_bits() - 0x4B00_0000).min(255) as u8
+}
+
 /// Applies a 256-entry table: `dst[p] = lut[src[p]]` for every pixel.
 ///
 /// `dst` is reset to the size of `src`.
@@ -97,7 +108,10 @@ pub fn equalize_hist(src: &Plane, dst: &mut Plane) {
 ///    (L21·(1−a) + L22·a)·b)` in `f32`, evaluated in that order.
 ///
 /// All buffers (extended plane, tables, per-column weights) live in the
-/// struct and are reused from one call to the next.
+/// struct and are reused from one call to the next; the interpolation
+/// gathers the four table values of a block of pixels first and then runs
+/// the `f32` arithmetic above as a vectorisable loop (same operations, same
+/// order, so the same bits).
 #[derive(Clone, Debug)]
 pub struct Clahe {
     clip_limit: f64,
@@ -105,18 +119,12 @@ pub struct Clahe {
     tiles_y: usize,
     ext: Plane,
     luts: Vec<u8>,
-    cols: Vec<ColumnWeight>,
-}
-
-/// Per-column interpolation data.
-#[derive(Clone, Copy, Debug, Default)]
-struct ColumnWeight {
-    /// Offsets of the left and right tile's tables in a row of tables.
-    left: usize,
-    right: usize,
-    /// Weights of the right (`a`) and left (`1 − a`) tables.
-    a: f32,
-    a1: f32,
+    /// Per column: offsets of the left and right tile's tables in a row of
+    /// tables, and the weights of the right (`a`) and left (`1 − a`) ones.
+    col_left: Vec<usize>,
+    col_right: Vec<usize>,
+    col_a: Vec<f32>,
+    col_a1: Vec<f32>,
 }
 
 impl Default for Clahe {
@@ -144,7 +152,10 @@ impl Clahe {
             tiles_y,
             ext: Plane::default(),
             luts: Vec::new(),
-            cols: Vec::new(),
+            col_left: Vec::new(),
+            col_right: Vec::new(),
+            col_a: Vec::new(),
+            col_a1: Vec::new(),
         }
     }
 
@@ -197,24 +208,27 @@ impl Clahe {
         }
 
         let inv_tw = 1.0f32 / tile_w as f32;
-        self.cols.clear();
-        self.cols.extend((0..w).map(|x| {
+        self.col_left.clear();
+        self.col_right.clear();
+        self.col_a.clear();
+        self.col_a1.clear();
+        for x in 0..w {
             let fx = x as f32 * inv_tw - 0.5;
             let t1 = fx.floor();
             let a = fx - t1;
             let t1 = t1 as isize;
-            let left = t1.max(0) as usize;
-            let right = ((t1 + 1) as usize).min(tx - 1);
-            ColumnWeight {
-                left: left * 256,
-                right: right * 256,
-                a,
-                a1: 1.0 - a,
-            }
-        }));
+            self.col_left.push(t1.max(0) as usize * 256);
+            self.col_right.push(((t1 + 1) as usize).min(tx - 1) * 256);
+            self.col_a.push(a);
+            self.col_a1.push(1.0 - a);
+        }
 
         let inv_th = 1.0f32 / tile_h as f32;
         let row_len = tx * 256;
+        // Per block of columns: gather the four table values (scalar), then
+        // interpolate in a plain loop the compiler vectorises.
+        const BLOCK: usize = 256;
+        let mut g = [[0u8; BLOCK]; 4];
         for (y, drow) in dst.data_mut().chunks_exact_mut(w).enumerate() {
             let fy = y as f32 * inv_th - 0.5;
             let t1 = fy.floor();
@@ -225,14 +239,33 @@ impl Clahe {
             let bottom = ((t1 + 1) as usize).min(ty - 1);
             let lut_top = &self.luts[top * row_len..(top + 1) * row_len];
             let lut_bot = &self.luts[bottom * row_len..(bottom + 1) * row_len];
-            for ((d, &s), c) in drow.iter_mut().zip(src.row(y)).zip(&self.cols) {
-                let s = s as usize;
-                let l11 = f32::from(lut_top[c.left + s]);
-                let l12 = f32::from(lut_top[c.right + s]);
-                let l21 = f32::from(lut_bot[c.left + s]);
-                let l22 = f32::from(lut_bot[c.right + s]);
-                let v = (l11 * c.a1 + l12 * c.a) * b1 + (l21 * c.a1 + l22 * c.a) * b;
-                *d = round_to_u8(v);
+            let srow = src.row(y);
+            let mut x0 = 0;
+            while x0 < w {
+                let x1 = (x0 + BLOCK).min(w);
+                let n = x1 - x0;
+                let [g11, g12, g21, g22] = &mut g;
+                let cols = self.col_left[x0..x1].iter().zip(&self.col_right[x0..x1]);
+                let outs = g11
+                    .iter_mut()
+                    .zip(g12.iter_mut())
+                    .zip(g21.iter_mut().zip(g22.iter_mut()));
+                for ((&s, (&l, &r)), ((o11, o12), (o21, o22))) in srow[x0..x1].iter().zip(cols).zip(outs) {
+                    let s = s as usize;
+                    *o11 = lut_top[l + s];
+                    *o12 = lut_top[r + s];
+                    *o21 = lut_bot[l + s];
+                    *o22 = lut_bot[r + s];
+                }
+                let weights = self.col_a[x0..x1].iter().zip(&self.col_a1[x0..x1]);
+                let vals = g11[..n].iter().zip(&g12[..n]).zip(g21[..n].iter().zip(&g22[..n]));
+                for ((d, (&a, &a1)), ((&l11, &l12), (&l21, &l22))) in drow[x0..x1].iter_mut().zip(weights).zip(vals) {
+                    let (l11, l12, l21, l22) = (f32::from(l11), f32::from(l12), f32::from(l21), f32::from(l22));
+                    let v = (l11 * a1 + l12 * a) * b1 + (l21 * a1 + l22 * a) * b;
+                    // v ≥ 0: table values and weights are non-negative.
+                    *d = round_nonneg_to_u8(v);
+                }
+                x0 = x1;
             }
         }
     }
@@ -298,6 +331,24 @@ mod tests {
         let mut d = Plane::default();
         equalize_hist(&p, &mut d);
         assert_eq!(d, p);
+    }
+
+    #[test]
+    fn fast_rounding_equals_round_half_even() {
+        // Every float within 64 ulps of each integer and half-integer up to
+        // 300, and a coarse walk over the rest.
+        for k in 0..600u32 {
+            let c = k as f32 * 0.5;
+            for d in -64i32..=64 {
+                let x = f32::from_bits((c.to_bits() as i32 + d).max(0) as u32);
+                assert_eq!(round_nonneg_to_u8(x), round_to_u8(x), "{x}");
+            }
+        }
+        let mut x = 0.0f32;
+        while x < 300.0 {
+            assert_eq!(round_nonneg_to_u8(x), round_to_u8(x), "{x}");
+            x += 0.000_977;
+        }
     }
 
     #[test]
