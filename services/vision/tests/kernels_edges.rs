@@ -245,7 +245,7 @@ fn canny_swaps_thresholds_like_opencv() {
     canny.detect(&src, 50.0, 150.0, &mut a);
     canny.detect(&src, 150.0, 50.0, &mut b);
     assert_eq!(a, b);
-    assert!(a.data().iter().any(|&v| v == 255));
+    assert!(a.data().contains(&255));
 }
 
 #[test]

@@ -48,12 +48,15 @@ use lines::{EdgePoint, LineVoter, Peak, Polarity};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobustParams {
-    /// Smallest pipe width to accept, full-resolution pixels across the axis.
-    pub min_width_px: f32,
-    /// Largest pipe width to accept, full-resolution pixels.
-    pub max_width_px: f32,
+    /// Smallest pipe width to accept across the axis, as a fraction of the
+    /// frame width (0.03: 19 px at 640 px). Ropes and thin lines are narrower.
+    pub min_width: f32,
+    /// Largest pipe width to accept, as a fraction of the frame width.
+    pub max_width: f32,
     /// Largest angle between the two edges (perspective taper), degrees.
     pub max_taper_deg: f32,
+    /// Largest ratio of the pair's widest to narrowest width inside the frame.
+    pub max_width_ratio: f32,
     /// Gradient noise floor: weakest edge ridge kept (L1 Sobel of the
     /// normalised projection).
     pub min_gradient: f32,
@@ -80,6 +83,11 @@ pub struct RobustParams {
     /// Shortest stretch of the pair inside the frame worth judging, as a
     /// fraction of the shorter image side.
     pub min_visible_length: f32,
+    /// A band whose edges both run within this angle of a tile grid's lines
+    /// (modulo 90°) is taken for a lane stripe, degrees.
+    pub grid_tolerance_deg: f32,
+    /// Factor on the score and confidence of such a band.
+    pub grid_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
@@ -90,9 +98,10 @@ pub struct RobustParams {
 impl Default for RobustParams {
     fn default() -> Self {
         Self {
-            min_width_px: 14.0,
-            max_width_px: 260.0,
+            min_width: 0.03,
+            max_width: 0.3,
             max_taper_deg: 8.0,
+            max_width_ratio: 1.8,
             min_gradient: 28.0,
             edge_median_factor: 2.5,
             min_line_fraction: 0.06,
@@ -102,6 +111,8 @@ impl Default for RobustParams {
             full_shading: 0.25,
             full_good_fraction: 0.6,
             min_visible_length: 0.45,
+            grid_tolerance_deg: 2.0,
+            grid_penalty: 0.5,
             min_confidence: 0.45,
             refine_band: 0.3,
         }
@@ -129,12 +140,30 @@ pub struct Candidate {
     /// own grey levels, relative to the interior-vs-bed contrast there: a
     /// shaded cylinder varies across, a painted stripe is flat (about 0).
     pub shading: f32,
+    /// Whether both edges run along a tile grid seen in the frame.
+    pub grid_aligned: bool,
     /// Whether the pair lies in the search hint's window.
     pub in_hint: bool,
     /// Ranking score (not saturating): good fraction × contrast × √coverage.
     pub score: f32,
     /// The confidence verification gave it, before the texture penalty.
     pub confidence: f32,
+}
+
+impl Candidate {
+    /// The convention's measurement of this pair, unrefined, for a
+    /// `width`×`height` frame (the half-resolution lines mapped to full
+    /// resolution); `None` for horizontal pairs.
+    pub fn measure(&self, width: usize, height: usize) -> Option<geometry::PipeMeasure> {
+        let (w, h) = (width / 2, height / 2);
+        let seg = |l: &LineHalf| {
+            let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+            let (nx, ny) = l.normal();
+            let (px, py) = (cx + nx * l.rho, cy + ny * l.rho);
+            [px - 100.0 * ny, py + 100.0 * nx, px + 100.0 * ny, py - 100.0 * nx].map(|v| v as f64 * 2.0 + 0.5)
+        };
+        geometry::measure_from_edges(seg(&self.left), seg(&self.right), width, height)
+    }
 }
 
 /// A line in the half-resolution plane: angle bin's normal and ρ.
@@ -186,6 +215,8 @@ struct Pass {
     candidates: Vec<Candidate>,
     fit: Vec<(f32, f32)>,
     verified: usize,
+    /// The tile grid seen in this pass's projection (angle modulo 90°).
+    grid: Option<f32>,
 }
 
 impl RobustDetector {
@@ -251,16 +282,19 @@ impl RobustDetector {
             clock = now;
         };
         let projections = project::choose_projections(frame, &mut self.samples);
-        self.used = if frame.meta().format == PixelFormat::Gray8 { 1 } else { 2 };
+        self.used = if frame.meta().format == PixelFormat::Gray8 {
+            1
+        } else {
+            2
+        };
         lap(&mut det, Stage::Gray);
         let hint_half = hint
             .filter(|h| h.valid)
             .map(|h| half_res_hint(h, frame.width(), frame.height()));
         let mut best: Option<(usize, Candidate)> = None;
-        for k in 0..self.used {
-            let pass = &mut self.passes[k];
+        for (k, (pass, projection)) in self.passes.iter_mut().zip(&projections).take(self.used).enumerate() {
             pass.verified = 0;
-            let found = pass.search(&self.params, frame, &projections[k], hint_half, &mut det, &mut lap);
+            let found = pass.search(&self.params, frame, projection, hint_half, &mut det, &mut lap);
             if let Some(c) = found {
                 let better = match &best {
                     None => true,
@@ -282,6 +316,11 @@ impl RobustDetector {
         lap(&mut det, Stage::Pick);
         det
     }
+}
+
+/// The accepted pair widths in the half-resolution plane of width `w_half`.
+fn width_range(p: &RobustParams, w_half: usize) -> (f32, f32) {
+    (p.min_width * w_half as f32, p.max_width * w_half as f32)
 }
 
 /// The frame and a pass's projection, for sampling unclamped values.
@@ -313,8 +352,10 @@ impl Pass {
         if w < 8 || h < 8 {
             return None;
         }
+        self.grid = tile_grid(&self.proj, &mut self.gx, &mut self.gy);
         // Marine snow and gravel: bright and dark specks up to 3×3 half-res
         // pixels go (opening, then closing); straight steps are unchanged.
+        // (So do tile grout lines: the grid was looked for above.)
         morphology::open3x3(&self.proj, &mut self.despeck, &mut self.morph);
         morphology::dilate3x3(&self.despeck, &mut self.morph);
         morphology::erode3x3(&self.morph, &mut self.despeck);
@@ -396,7 +437,7 @@ impl Pass {
     /// most confident (hinted candidates first when they verify).
     fn best_candidate(&mut self, params: &RobustParams, hint: Option<HintHalf>, raw: &Raw) -> Option<Candidate> {
         let p = params;
-        let (min_w, max_w) = (p.min_width_px / 2.0, p.max_width_px / 2.0);
+        let (min_w, max_w) = width_range(p, self.proj.width());
         self.candidates.clear();
         self.verified = 0;
         for (i, a) in self.peaks.iter().enumerate() {
@@ -446,11 +487,28 @@ impl Pass {
             self.verify(params, raw, &mut c);
             self.candidates[i] = c;
         }
+        // A tiled floor: bands along its grid are painted lane stripes far
+        // more often than pipes.
+        if let Some(grid) = self.grid {
+            for c in &mut self.candidates[..n] {
+                let off = |a: f32| (a - grid).rem_euclid(90.0).min(90.0 - (a - grid).rem_euclid(90.0));
+                if off(c.left.angle) <= params.grid_tolerance_deg && off(c.right.angle) <= params.grid_tolerance_deg {
+                    c.grid_aligned = true;
+                    c.score *= params.grid_penalty;
+                    c.confidence *= params.grid_penalty;
+                }
+            }
+        }
         let verified = &mut self.candidates[..n];
         verified.sort_unstable_by(|x, y| y.score.total_cmp(&x.score));
         let passing = |c: &&Candidate| c.confidence >= params.min_confidence;
         let best = *verified.iter().find(passing).or(verified.first())?;
-        let mut chosen = verified.iter().filter(|c| c.in_hint).find(passing).copied().unwrap_or(best);
+        let mut chosen = verified
+            .iter()
+            .filter(|c| c.in_hint)
+            .find(passing)
+            .copied()
+            .unwrap_or(best);
         // Texture: other separate pairs parallel to the winner and nearly as
         // good (ripples, a tile grid, lane stripes) mean the winner is
         // probably one of many.
@@ -492,7 +550,10 @@ impl Pass {
             (a.sin(), -a.cos())
         };
         let (nl, nr) = (c.left.normal(), c.right.normal());
-        let mid = ((nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0, (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0);
+        let mid = (
+            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
+            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
+        );
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let sample = |x: f32, y: f32| -> Option<f32> {
             let (xi, yi) = ((x + cx).round(), (y + cy).round());
@@ -506,6 +567,7 @@ impl Pass {
             project::block_value(raw.frame, raw.projection, xi as usize, yi as usize)
         };
         let mut raw_ext = 0f32;
+        let (mut wmin, mut wmax) = (f32::MAX, 0f32);
         let mut valid = 0usize;
         let mut good = 0usize;
         let mut contrasts = [0f32; STATIONS];
@@ -523,6 +585,10 @@ impl Pass {
                 continue;
             }
             let at = |u: f32| sample(px + u * m.0, py + u * m.1);
+            if at(ul).is_some() || at(ur).is_some() {
+                wmin = wmin.min(width);
+                wmax = wmax.max(width);
+            }
             let mut inner = [0f32; 7];
             let mut ok = true;
             for (k, v) in inner.iter_mut().enumerate() {
@@ -539,7 +605,9 @@ impl Pass {
                 }
                 Some(sum / 4.0)
             };
-            let (Some(sl), Some(sr)) = (side(ul, -1.0), side(ur, 1.0)) else { continue };
+            let (Some(sl), Some(sr)) = (side(ul, -1.0), side(ur, 1.0)) else {
+                continue;
+            };
             if !ok {
                 continue;
             }
@@ -559,7 +627,9 @@ impl Pass {
                 let raw_u = |u: f32| raw_at(px + u * m.0, py + u * m.1);
                 let mut row = [0f32; 9];
                 let all = row.iter_mut().enumerate().all(|(k, v)| {
-                    raw_u(ul + (0.06 + 0.88 * k as f32 / 8.0) * width).map(|x| *v = x).is_some()
+                    raw_u(ul + (0.06 + 0.88 * k as f32 / 8.0) * width)
+                        .map(|x| *v = x)
+                        .is_some()
                 });
                 let ext = raw_u(ul - 3.0 - 0.2 * width).zip(raw_u(ur + 3.0 + 0.2 * width));
                 if let (true, Some((el, er))) = (all, ext) {
@@ -573,7 +643,11 @@ impl Pass {
         }
         // Too little of the pair is inside the frame to judge (a corner).
         let spacing = 2.0 * reach / STATIONS as f32;
-        if valid < 4 || (valid as f32) * spacing < params.min_visible_length * w.min(h) as f32 {
+        // Edges that converge (the two sides of a rope seen at a slant) or
+        // spread far more than perspective makes a pipe's do, within the frame.
+        let (min_w, max_w) = width_range(params, w);
+        let taper_ok = wmin >= 0.7 * min_w && wmax <= 1.3 * max_w && wmax <= params.max_width_ratio * wmin;
+        if !taper_ok || valid < 4 || (valid as f32) * spacing < params.min_visible_length * w.min(h) as f32 {
             c.confidence = 0.0;
             c.score = 0.0;
             return;
@@ -591,11 +665,17 @@ impl Pass {
         for (k, v) in smooth3.iter_mut().enumerate() {
             *v = (prof[k] + prof[k + 1] + prof[k + 2]) / 3.0;
         }
-        let (lo, hi) = smooth3.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let (lo, hi) = smooth3
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
         let mut sorted = prof;
         sorted.sort_unstable_by(f32::total_cmp);
         let raw_contrast = (sorted[4] - raw_ext / profiled.max(1) as f32).abs();
-        c.shading = if profiled == 0 { 0.0 } else { (hi - lo) / raw_contrast.max(1.0) };
+        c.shading = if profiled == 0 {
+            0.0
+        } else {
+            (hi - lo) / raw_contrast.max(1.0)
+        };
         let length_l = visible_length(&c.left, w, h);
         let length_r = visible_length(&c.right, w, h);
         let cov_l = self.line_votes(&c.left, c.sign > 0.0) as f32 / (2.0 * length_l.max(1.0));
@@ -715,6 +795,69 @@ impl Pass {
             foot.0 + tmax * dx,
             foot.1 + tmax * dy,
         ]
+    }
+}
+
+/// The angle (modulo 90°, in −90..0) of a tile grid in `proj`, if there is
+/// one.
+///
+/// Rules: Sobel gradients of the plane (before despeckling, so thin grout
+/// lines count), every second pixel of every second row; those stronger than
+/// 3× the median magnitude vote their gradient angle (1° bins over 180°),
+/// one vote each (so a few strong stripe edges do not outweigh the many
+/// faint grout pixels). A grid is two perpendicular directions at once: the
+/// strongest 5°-window θ and the window at θ + 90° must each hold at least
+/// 10 % of the votes, the weaker at least 25 % of the stronger. A lone
+/// pipe, ripples or rocks give one direction or none. `gx`, `gy` are scratch.
+fn tile_grid(proj: &Plane, gx: &mut edges::I16Plane, gy: &mut edges::I16Plane) -> Option<f32> {
+    let (w, h) = (proj.width(), proj.height());
+    edges::sobel3x3(proj, gx, gy, edges::SobelBorder::Replicate);
+    let (gxd, gyd) = (gx.data(), gy.data());
+    let mut mags = [0u32; 512];
+    for y in (1..h.saturating_sub(1)).step_by(2) {
+        for x in (1..w.saturating_sub(1)).step_by(2) {
+            let i = y * w + x;
+            let m = (gxd[i].unsigned_abs() + gyd[i].unsigned_abs()) as usize;
+            mags[(m >> 2).min(511)] += 1;
+        }
+    }
+    let total: u32 = mags.iter().sum();
+    let (mut acc, mut median) = (0u32, 0usize);
+    for (b, &n) in mags.iter().enumerate() {
+        acc += n;
+        if 2 * acc >= total {
+            median = (b << 2) + 2;
+            break;
+        }
+    }
+    let strong = (2 * median).max(16) as u32;
+    let mut hist = [0f32; 180];
+    for y in (1..h.saturating_sub(1)).step_by(2) {
+        for x in (1..w.saturating_sub(1)).step_by(2) {
+            let i = y * w + x;
+            let m = gxd[i].unsigned_abs() as u32 + gyd[i].unsigned_abs() as u32;
+            if m >= strong {
+                let a = (gyd[i] as f32).atan2(gxd[i] as f32).to_degrees();
+                hist[(a.round() as i32).rem_euclid(180) as usize] += 1.0;
+            }
+        }
+    }
+    let sum: f32 = hist.iter().sum();
+    if sum <= 0.0 {
+        return None;
+    }
+    let window = |b: usize| (0..5).map(|k| hist[(b + 178 + k) % 180]).sum::<f32>();
+    let (best, peak) = (0..180)
+        .map(|b| (b, window(b)))
+        .fold((0, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
+    let across = window((best + 90) % 180);
+    let (lo, hi) = (peak.min(across), peak.max(across));
+    if lo >= 0.045 * sum && lo >= 0.3 * hi {
+        // Gradient angle b is a line's normal: the line angle (from the
+        // vertical) equals the normal's angle from the x axis.
+        Some((best % 90) as f32 - 90.0)
+    } else {
+        None
     }
 }
 

@@ -118,7 +118,11 @@ pub fn choose_projections(frame: &Frame, samples: &mut Vec<f32>) -> [Projection;
         let n = samples.len();
         let mut at = |q: usize| *samples.select_nth_unstable_by(q.min(n - 1), f32::total_cmp).1;
         let (q1, med, q3) = (at(n / 4), at(n / 2), at(3 * n / 4));
-        Projection { weights, mean: med, std: ((q3 - q1) / 1.349).max(MIN_STD) }
+        Projection {
+            weights,
+            mean: med,
+            std: ((q3 - q1) / 1.349).max(MIN_STD),
+        }
     };
     [make(first), make(second)]
 }
@@ -171,7 +175,9 @@ pub fn block_value(frame: &Frame, p: &Projection, xh: usize, yh: usize) -> Optio
             sum += if bpp == 1 {
                 px[0] as f32 * (p.weights[0] + p.weights[1] + p.weights[2])
             } else {
-                p.weights[0] * px[order[0]] as f32 + p.weights[1] * px[order[1]] as f32 + p.weights[2] * px[order[2]] as f32
+                p.weights[0] * px[order[0]] as f32
+                    + p.weights[1] * px[order[1]] as f32
+                    + p.weights[2] * px[order[2]] as f32
             };
         }
     }
@@ -197,7 +203,6 @@ fn accumulate_sq(s: &mut [f64; 6], v: &[f64; 3]) {
     s[5] += v[2] * v[2];
 }
 
-
 fn mat_vec(c: &[f64; 6], v: &[f64; 3]) -> [f64; 3] {
     [
         c[0] * v[0] + c[1] * v[1] + c[2] * v[2],
@@ -205,7 +210,6 @@ fn mat_vec(c: &[f64; 6], v: &[f64; 3]) -> [f64; 3] {
         c[2] * v[0] + c[4] * v[1] + c[5] * v[2],
     ]
 }
-
 
 /// Principal eigenvector of a symmetric 3×3 matrix by power iteration from
 /// the gray direction; signed so the weights sum to ≥ 0.
