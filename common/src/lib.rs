@@ -19,6 +19,7 @@ pub mod ipc;
 pub mod stage;
 pub mod topics;
 pub mod track;
+pub mod wire;
 
 pub use camera::{CameraModel, FloorLine, FloorPoint};
 pub use config::{ConfigError, InvalidConfig};
