@@ -14,7 +14,7 @@ use std::time::Duration;
 use iceoryx2::prelude::Node;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{load_section_or_default, section_from_str_or_default, ConfigError};
+use crate::config::{load_section_or_default, ConfigError};
 use crate::ipc::{monotonic_ns, Ipc, IpcError, Outlet};
 use crate::topics::{self, Heartbeat, SkipReason, StageId, StageState, TopicSpec, ALL_TOPICS, HEARTBEAT};
 
@@ -24,6 +24,11 @@ pub struct StageArgs {
     /// `--config FILE`: the TOML file with `[topics]` and the stage's
     /// section. Without it every setting has its default.
     pub config: Option<PathBuf>,
+    /// `--set KEY=VALUE` overrides, in order: `KEY` a dotted path
+    /// (`motion.link.port`), `VALUE` a TOML value (a bare word that is not
+    /// valid TOML is taken as a string). The supervisor uses this to point
+    /// motion at the fake leg controller's pseudo terminal.
+    pub sets: Vec<(String, String)>,
 }
 
 impl StageArgs {
@@ -40,8 +45,9 @@ impl StageArgs {
             if a == "--help" || a == "-h" {
                 return Err(ArgsOutcome::Exit(format!(
                     "pipetrack-{stage}: the {stage} stage of pipetrack\n\n\
-                     usage: pipetrack-{stage} [--config FILE]\n\n\
-                     --config FILE  TOML configuration ([topics] and [{stage}] sections; see deploy/pipetrack.toml)\n\
+                     usage: pipetrack-{stage} [--config FILE] [--set KEY=VALUE]...\n\n\
+                     --config FILE     TOML configuration ([topics] and [{stage}] sections; see deploy/pipetrack.toml)\n\
+                     --set KEY=VALUE   override one setting, e.g. --set {stage}.key=value\n\
                      Logging: RUST_LOG (default info). Stops on SIGTERM or SIGINT."
                 )));
             } else if a == "--version" || a == "-V" {
@@ -56,6 +62,18 @@ impl StageArgs {
                 }
             } else if let Some(p) = a.strip_prefix("--config=") {
                 out.config = Some(PathBuf::from(p));
+            } else if a == "--set" || a.starts_with("--set=") {
+                let kv = match a.strip_prefix("--set=") {
+                    Some(kv) => kv.to_string(),
+                    None => it
+                        .next()
+                        .ok_or_else(|| ArgsOutcome::Error("--set needs KEY=VALUE".into()))?,
+                };
+                let (k, v) = kv
+                    .split_once('=')
+                    .filter(|(k, _)| !k.is_empty())
+                    .ok_or_else(|| ArgsOutcome::Error(format!("--set {kv:?}: expected KEY=VALUE")))?;
+                out.sets.push((k.to_string(), v.to_string()));
             } else {
                 return Err(ArgsOutcome::Error(format!(
                     "unexpected argument {a:?} (usage: pipetrack-{stage} [--config FILE])"
@@ -81,21 +99,89 @@ impl StageArgs {
         }
     }
 
-    /// Loads `section` of the config file into `T`: the default when no
-    /// file was given or the section is absent. A file that was given but
-    /// cannot be read is an error (unlike [`load_section_or_default`]).
-    pub fn section<T: serde::de::DeserializeOwned + Default>(&self, section: &str) -> Result<T, ConfigError> {
-        match &self.config {
-            None => Ok(T::default()),
+    /// The whole configuration as a TOML table: the file's (empty without
+    /// `--config`) with the `--set` overrides applied.
+    ///
+    /// Errors: the file cannot be read or is not TOML; an override's path
+    /// runs through a value that is not a table.
+    pub fn table(&self) -> Result<toml::Table, ConfigError> {
+        let origin = self.origin();
+        let mut table = match &self.config {
+            None => toml::Table::new(),
             Some(path) => {
-                let origin = path.display().to_string();
                 let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Io {
                     origin: origin.clone(),
                     error,
                 })?;
-                section_from_str_or_default(&text, section, &origin)
+                text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
+                    origin: origin.clone(),
+                    message: e.message().trim().replace('\n', " "),
+                })?
             }
+        };
+        for (key, raw) in &self.sets {
+            let value = format!("v = {raw}")
+                .parse::<toml::Table>()
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(raw.clone()));
+            let mut parts: Vec<&str> = key.split('.').collect();
+            let last = parts.pop().unwrap_or_default();
+            let mut t = &mut table;
+            for p in parts {
+                let entry = t
+                    .entry(p.to_string())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                t = entry.as_table_mut().ok_or_else(|| ConfigError::Section {
+                    origin: origin.clone(),
+                    section: key.clone(),
+                    message: format!("--set {key}: `{p}` is not a table"),
+                })?;
+            }
+            t.insert(last.to_string(), value);
         }
+        Ok(table)
+    }
+
+    /// Names the configuration in messages: the file, or `defaults`.
+    pub fn origin(&self) -> String {
+        match &self.config {
+            Some(p) => p.display().to_string(),
+            None => "defaults".to_string(),
+        }
+    }
+
+    /// Loads `section` (dotted for nested tables) of [`StageArgs::table`]
+    /// into `T`: the default when the section is absent. A file that was
+    /// given but cannot be read is an error (unlike
+    /// [`load_section_or_default`]), and so is an unknown key.
+    pub fn section<T: serde::de::DeserializeOwned + Default>(&self, section: &str) -> Result<T, ConfigError> {
+        let table = self.table()?;
+        section_of(&table, section, &self.origin())
+    }
+}
+
+/// Deserialises `section` (dotted) of `table` into `T`, the default when
+/// absent; `origin` names the configuration in errors.
+pub fn section_of<T: serde::de::DeserializeOwned + Default>(
+    table: &toml::Table,
+    section: &str,
+    origin: &str,
+) -> Result<T, ConfigError> {
+    let mut value = Some(toml::Value::Table(table.clone()));
+    for part in section.split('.') {
+        value = match value {
+            Some(toml::Value::Table(mut t)) => t.remove(part),
+            _ => None,
+        };
+    }
+    match value {
+        None => Ok(T::default()),
+        Some(v) => v.try_into().map_err(|e: toml::de::Error| ConfigError::Section {
+            origin: origin.to_string(),
+            section: section.to_string(),
+            message: e.message().trim().replace('\n', " "),
+        }),
     }
 }
 
@@ -109,8 +195,9 @@ pub enum ArgsOutcome {
 }
 
 /// Sets up `tracing` to stderr (journald picks it up under systemd), level
-/// from `RUST_LOG` (default `info`), and quiets iceoryx2's own logger to
-/// warnings.
+/// from `RUST_LOG` (default `info`), colours only on a terminal, and quiets
+/// iceoryx2's own logger to errors (it would warn on every start that no
+/// iceoryx2 config file exists).
 pub fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
@@ -118,8 +205,9 @@ pub fn init_tracing() {
         .with_writer(std::io::stderr)
         .with_env_filter(filter)
         .with_target(false)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
-    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Warn);
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
 }
 
 /// The `[topics]` section: where the services live and how often stages
@@ -438,12 +526,66 @@ impl Systemd {
     }
 }
 
+/// Exponential backoff for reconnects and restarts.
+///
+/// The first delay after [`Backoff::reset`] (or creation) is `min`; each
+/// further [`Backoff::next_delay`] doubles it, capped at `max`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Backoff {
+    min: Duration,
+    max: Duration,
+    next: Duration,
+    attempts: u32,
+}
+
+impl Backoff {
+    /// A backoff from `min` doubling to `max` (`max` is raised to `min` if smaller).
+    pub fn new(min: Duration, max: Duration) -> Self {
+        Backoff {
+            min,
+            max: max.max(min),
+            next: min,
+            attempts: 0,
+        }
+    }
+
+    /// The delay to wait now; the following call returns twice as much (capped).
+    pub fn next_delay(&mut self) -> Duration {
+        let d = self.next;
+        self.next = (self.next * 2).min(self.max);
+        self.attempts += 1;
+        d
+    }
+
+    /// Delays handed out since the last reset.
+    pub fn attempts(&self) -> u32 {
+        self.attempts
+    }
+
+    /// Back to `min`.
+    pub fn reset(&mut self) {
+        self.next = self.min;
+        self.attempts = 0;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn args(v: &[&str]) -> Result<StageArgs, ArgsOutcome> {
         StageArgs::parse_from("vision", v.iter().map(|s| s.to_string()))
+    }
+
+    #[test]
+    fn backoff_doubles_to_the_cap_and_resets() {
+        let ms = Duration::from_millis;
+        let mut b = Backoff::new(ms(100), ms(450));
+        let d: Vec<_> = (0..5).map(|_| b.next_delay()).collect();
+        assert_eq!(d, [ms(100), ms(200), ms(400), ms(450), ms(450)]);
+        assert_eq!(b.attempts(), 5);
+        b.reset();
+        assert_eq!((b.next_delay(), b.attempts()), (ms(100), 1));
     }
 
     #[test]
@@ -460,6 +602,27 @@ mod tests {
         assert!(matches!(args(&["--config"]), Err(ArgsOutcome::Error(_))));
         assert!(matches!(args(&["--bogus"]), Err(ArgsOutcome::Error(m)) if m.contains("--bogus")));
         assert!(matches!(args(&["--help"]), Err(ArgsOutcome::Exit(m)) if m.contains("pipetrack-vision")));
+        let a = args(&["--set", "motion.link.port=/dev/pts/3", "--set=topics.heartbeat_ms=50"]).unwrap();
+        assert_eq!(a.sets.len(), 2);
+        assert!(matches!(args(&["--set", "novalue"]), Err(ArgsOutcome::Error(_))));
+    }
+
+    #[test]
+    fn overrides_apply_over_the_file() {
+        let a = args(&[
+            "--set",
+            "motion.link.port=/dev/pts/3",
+            "--set",
+            "topics.heartbeat_ms=50",
+        ])
+        .unwrap();
+        let t = a.table().unwrap();
+        assert_eq!(t["motion"]["link"]["port"].as_str(), Some("/dev/pts/3"));
+        assert_eq!(t["topics"]["heartbeat_ms"].as_integer(), Some(50));
+        let c: TopicsConfig = a.section("topics").unwrap();
+        assert_eq!(c.heartbeat_ms, 50);
+        let bad = args(&["--set", "topics.heartbeat_ms=50", "--set", "topics.heartbeat_ms.x=1"]).unwrap();
+        assert!(bad.table().is_err());
     }
 
     #[test]
@@ -470,6 +633,7 @@ mod tests {
         std::fs::write(&p, "[topics]\nprefix = \"a/b\"\n").unwrap();
         let a = StageArgs {
             config: Some(p.clone()),
+            ..StageArgs::default()
         };
         let e = TopicsConfig::load(&a).unwrap_err();
         assert!(e.contains("c.toml") && e.contains("prefix"), "{e}");
@@ -481,6 +645,7 @@ mod tests {
         assert_eq!((c.prefix.as_str(), c.heartbeat_ms), ("t1", 50));
         let missing = StageArgs {
             config: Some(dir.join("absent.toml")),
+            ..StageArgs::default()
         };
         assert!(TopicsConfig::load(&missing).unwrap_err().contains("cannot read"));
         assert_eq!(

@@ -250,17 +250,21 @@ pub enum SkipReason {
     OutOfOrder = 2,
     /// An output the stage could not publish (loan or send failed).
     SendFailed = 3,
+    /// An input too old to act on (motion: a track state whose frame was
+    /// captured longer ago than the fail-safe timeout).
+    Stale = 4,
 }
 
 impl SkipReason {
     /// Number of reasons.
-    pub const COUNT: usize = 4;
+    pub const COUNT: usize = 5;
     /// All reasons in index order.
     pub const ALL: [SkipReason; SkipReason::COUNT] = [
         SkipReason::Missed,
         SkipReason::Invalid,
         SkipReason::OutOfOrder,
         SkipReason::SendFailed,
+        SkipReason::Stale,
     ];
 
     /// Lower-case name for logs and status output.
@@ -270,6 +274,7 @@ impl SkipReason {
             SkipReason::Invalid => "invalid",
             SkipReason::OutOfOrder => "out_of_order",
             SkipReason::SendFailed => "send_failed",
+            SkipReason::Stale => "stale",
         }
     }
 }

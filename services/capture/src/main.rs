@@ -1,0 +1,155 @@
+//! `pipetrack-capture`: publishes the configured source's frames on the
+//! `frames` topic, each written straight into a loaned iceoryx2 sample.
+//!
+//! Loop: grab (≤ 50 ms, so termination and heartbeats stay responsive) →
+//! loan → convert into the sample → send + notify. A lost source is
+//! reopened with backoff (`[capture.camera] reopen_*_ms`); the heartbeat
+//! shows Degraded meanwhile and the gap is logged when frames flow again.
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use pipetrack_capture::{open_source, CaptureConfig, SourceError};
+use pipetrack_common::ipc::{monotonic_ns, open_node, FrameOutlet};
+use pipetrack_common::stage::{init_tracing, Backoff, Beat, StageArgs, Systemd, TopicsConfig};
+use pipetrack_common::topics::{node_name, FrameHeader, SkipReason, StageId, FRAMES};
+use tracing::{error, info, warn};
+
+fn main() -> ExitCode {
+    let args = StageArgs::parse("capture");
+    init_tracing();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            error!("{e}");
+            eprintln!("pipetrack-capture: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &StageArgs) -> Result<(), String> {
+    let topics = TopicsConfig::load(args)?;
+    let cfg: CaptureConfig = args.section("capture").map_err(|e| e.to_string())?;
+    cfg.validate().map_err(|e| e.to_string())?;
+    let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
+    let mut source = open_source(&cfg).map_err(|e| e.to_string())?;
+
+    let (node, cleanup) = open_node(&node_name(&topics.prefix, "capture"), iox.as_ref()).map_err(|e| e.to_string())?;
+    if cleanup.removed + cleanup.failed > 0 {
+        info!(
+            "removed the resources of {} dead node(s) ({} failed)",
+            cleanup.removed, cleanup.failed
+        );
+    }
+    let outlet =
+        FrameOutlet::create(&node, &topics.service(&FRAMES), source.max_frame_bytes()).map_err(|e| e.to_string())?;
+    let mut beat =
+        Beat::create(&node, &topics.prefix, StageId::Capture, topics.heartbeat()).map_err(|e| e.to_string())?;
+    let mut systemd = Systemd::new();
+    let backoff_cfg = (
+        Duration::from_millis(cfg.camera.reopen_min_ms),
+        Duration::from_millis(cfg.camera.reopen_max_ms),
+    );
+    let mut backoff = Backoff::new(backoff_cfg.0, backoff_cfg.1);
+    info!("capture: {} → {}", source.describe(), topics.service(&FRAMES));
+    systemd.ready("capturing");
+
+    let mut last_src_seq: Option<u64> = None;
+    let mut out_seq: u64 = 0;
+    while node.wait(Duration::ZERO).is_ok() {
+        let timeout = beat
+            .due_in(monotonic_ns())
+            .clamp(Duration::from_millis(1), Duration::from_millis(50));
+        match source.grab(timeout) {
+            Ok(Some(meta)) => {
+                beat.received();
+                // Frames the source lost show as a seq gap on the topic too.
+                let gap = match last_src_seq {
+                    Some(l) if meta.seq > l => meta.seq - l - 1,
+                    _ => 0,
+                };
+                last_src_seq = Some(meta.seq);
+                if gap > 0 {
+                    beat.skipped(SkipReason::Missed, gap);
+                }
+                out_seq += gap;
+                let header = FrameHeader::from_meta(&pipetrack_common::FrameMeta { seq: out_seq, ..meta });
+                match outlet.publish(header, |buf| source.write_into(buf)) {
+                    Ok(Ok(_)) => {
+                        beat.published(out_seq);
+                        out_seq += 1;
+                    }
+                    Ok(Err(e)) => {
+                        warn!("frame {}: {e}", meta.seq);
+                        beat.skipped(SkipReason::Invalid, 1);
+                    }
+                    Err(e) => {
+                        warn!("{e}");
+                        beat.skipped(SkipReason::SendFailed, 1);
+                    }
+                }
+            }
+            Ok(None) => {}
+            Err(SourceError::Frame(e)) => {
+                warn!("{e}");
+                beat.skipped(SkipReason::Invalid, 1);
+            }
+            Err(SourceError::Lost(e)) => {
+                let since = Instant::now();
+                warn!("source lost ({e}); reopening with backoff");
+                beat.set_degraded(true);
+                beat.tick(monotonic_ns());
+                loop {
+                    let d = backoff.next_delay();
+                    // Sleep in heartbeat-sized steps so status stays visible.
+                    let until = Instant::now() + d;
+                    let mut stop = false;
+                    while Instant::now() < until {
+                        let step = until.saturating_duration_since(Instant::now()).min(topics.heartbeat());
+                        if node.wait(step).is_err() {
+                            stop = true;
+                            break;
+                        }
+                        beat.tick(monotonic_ns());
+                        systemd.ping();
+                    }
+                    if stop {
+                        break;
+                    }
+                    match source.reopen() {
+                        Ok(()) => {
+                            warn!(
+                                "source back after a gap of {:.2} s ({} attempt(s)): {}",
+                                since.elapsed().as_secs_f64(),
+                                backoff.attempts(),
+                                source.describe()
+                            );
+                            beat.reconnected();
+                            break;
+                        }
+                        Err(e) => warn!("reopen failed: {e}"),
+                    }
+                }
+                backoff.reset();
+                beat.set_degraded(false);
+                last_src_seq = None;
+            }
+            Err(SourceError::Finished) => {
+                info!("source finished");
+                break;
+            }
+            Err(SourceError::Fatal(e)) => return Err(e),
+        }
+        beat.tick(monotonic_ns());
+        systemd.ping();
+    }
+    systemd.stopping();
+    beat.send_stopping();
+    let c = beat.counters();
+    info!(
+        "capture stopping: {} frames published, skipped {:?}",
+        c.published, c.skipped
+    );
+    Ok(())
+}

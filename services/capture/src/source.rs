@@ -1,0 +1,150 @@
+//! The one interface every frame source implements, and the pacing helper
+//! of the sources that run at a configured rate.
+
+use std::fmt;
+use std::time::Duration;
+
+use pipetrack_common::ipc::monotonic_ns;
+use pipetrack_common::FrameMeta;
+
+/// Why a source delivered no frame.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SourceError {
+    /// The device disappeared (unplugged, driver reset): call
+    /// [`FrameSource::reopen`] with backoff until it succeeds.
+    Lost(String),
+    /// This frame is unusable (corrupt JPEG, unreadable file); the next
+    /// one may be fine. Counted as an invalid input.
+    Frame(String),
+    /// A folder without looping has delivered its last image.
+    Finished,
+    /// The source cannot work (bad configuration, no such device at start).
+    Fatal(String),
+}
+
+impl fmt::Display for SourceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SourceError::Lost(e) => write!(f, "source lost: {e}"),
+            SourceError::Frame(e) => write!(f, "bad frame: {e}"),
+            SourceError::Finished => write!(f, "source finished"),
+            SourceError::Fatal(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SourceError {}
+
+/// A source of frames: a camera, a folder of images, the synthetic camera.
+///
+/// Two steps per frame so the sample is loaned only once a frame exists:
+/// [`FrameSource::grab`] waits for the next frame and keeps it inside the
+/// source; [`FrameSource::write_into`] then converts it, once, into the
+/// buffer it is given (the loaned shared-memory sample).
+pub trait FrameSource {
+    /// One line for logs (`synthetic 640x480 @ 30 fps`, `/dev/video0 YUYV 640x480`).
+    fn describe(&self) -> String;
+
+    /// The largest frame this source can deliver, bytes (sizes the frame
+    /// publisher's data segment).
+    fn max_frame_bytes(&self) -> usize;
+
+    /// Waits at most `timeout` for the next frame. `Ok(Some(meta))`: a frame
+    /// is held, described by `meta` (its `seq` is the source's own counter,
+    /// gaps meaning frames the source lost; `timestamp_ns` its capture time
+    /// on `CLOCK_MONOTONIC`; `stride` the packed row length of the output).
+    /// `Ok(None)`: nothing within `timeout`.
+    fn grab(&mut self, timeout: Duration) -> Result<Option<FrameMeta>, SourceError>;
+
+    /// Writes the frame of the last successful [`FrameSource::grab`] into
+    /// `out`, which is exactly `meta.min_len()` bytes with rows `meta.stride`
+    /// apart. Calling it without a held frame is a [`SourceError::Frame`].
+    fn write_into(&mut self, out: &mut [u8]) -> Result<(), SourceError>;
+
+    /// Reopens the source after [`SourceError::Lost`]. Sources that cannot
+    /// be lost return `Ok(())`.
+    fn reopen(&mut self) -> Result<(), SourceError> {
+        Ok(())
+    }
+}
+
+/// A fixed-rate schedule: frame i is due at `start + i / fps`.
+///
+/// When a frame is taken late by more than one period, the schedule skips
+/// ahead (the missed slots are counted, not made up in a burst).
+#[derive(Clone, Debug)]
+pub struct Pacer {
+    period_ns: u64,
+    next_ns: u64,
+    skipped: u64,
+}
+
+impl Pacer {
+    /// A schedule at `fps` frames per second (must be > 0), first frame due now.
+    pub fn new(fps: f64) -> Self {
+        Pacer {
+            period_ns: (1e9 / fps).round().max(1.0) as u64,
+            next_ns: monotonic_ns(),
+            skipped: 0,
+        }
+    }
+
+    /// Slots skipped because frames were taken too late.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+
+    /// Sleeps until the next slot if it is due within `timeout`, then returns
+    /// `true` and advances the schedule; returns `false` after sleeping
+    /// `timeout` when the slot is further away.
+    pub fn wait(&mut self, timeout: Duration) -> bool {
+        let now = monotonic_ns();
+        let wait = self.next_ns.saturating_sub(now);
+        if wait > timeout.as_nanos() as u64 {
+            std::thread::sleep(timeout);
+            return false;
+        }
+        if wait > 0 {
+            std::thread::sleep(Duration::from_nanos(wait));
+        }
+        let now = monotonic_ns().max(self.next_ns);
+        let late = (now - self.next_ns) / self.period_ns;
+        self.skipped += late;
+        self.next_ns += (late + 1) * self.period_ns;
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pacer_keeps_the_rate() {
+        let mut p = Pacer::new(200.0);
+        let t0 = monotonic_ns();
+        let mut n = 0;
+        while n < 10 {
+            if p.wait(Duration::from_millis(50)) {
+                n += 1;
+            }
+        }
+        let dt = (monotonic_ns() - t0) as f64 * 1e-9;
+        // Frames 0..9 are due at 0..45 ms.
+        assert!((0.044..0.2).contains(&dt), "{dt}");
+    }
+
+    #[test]
+    fn pacer_skips_missed_slots_and_times_out() {
+        let mut p = Pacer::new(100.0);
+        assert!(p.wait(Duration::from_millis(20)));
+        std::thread::sleep(Duration::from_millis(55));
+        assert!(p.wait(Duration::from_millis(20)));
+        assert!(p.skipped() >= 3, "{}", p.skipped());
+        let mut slow = Pacer::new(1.0);
+        assert!(slow.wait(Duration::ZERO));
+        let t0 = monotonic_ns();
+        assert!(!slow.wait(Duration::from_millis(10)));
+        assert!(monotonic_ns() - t0 >= 10_000_000);
+    }
+}

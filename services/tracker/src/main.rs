@@ -1,0 +1,126 @@
+//! `pipetrack-tracker`: [`Detection`]s → [`TrackState`]s and search hints.
+//!
+//! Sleeps in a `WaitSet` on the detection topic's event service; on a wake
+//! it feeds every queued detection, in order, to [`Tracker::update`] and
+//! publishes each resulting track state (to motion) and its hint (to
+//! vision). Detections older than the last one processed (capture time not
+//! increasing) are skipped and counted; gaps in the frame numbers are
+//! counted as missed.
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use pipetrack_common::iceoryx2::prelude::*;
+use pipetrack_common::iceoryx2::waitset::WaitSetRunResult;
+use pipetrack_common::ipc::{monotonic_ns, open_node, Inlet, Outlet};
+use pipetrack_common::stage::{init_tracing, Beat, StageArgs, Systemd, TopicsConfig};
+use pipetrack_common::topics::{node_name, SkipReason, StageId, DETECTIONS, HINT, TRACK};
+use pipetrack_common::{Detection, SearchHint, TrackState};
+use pipetrack_tracker::{Tracker, TrackerConfig};
+use tracing::{error, info, warn};
+
+fn main() -> ExitCode {
+    let args = StageArgs::parse("tracker");
+    init_tracing();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            error!("{e}");
+            eprintln!("pipetrack-tracker: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &StageArgs) -> Result<(), String> {
+    let topics = TopicsConfig::load(args)?;
+    let cfg: TrackerConfig = args.section("tracker").map_err(|e| e.to_string())?;
+    let mut tracker = Tracker::new(cfg).map_err(|e| e.to_string())?;
+    let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
+
+    let (node, cleanup) = open_node(&node_name(&topics.prefix, "tracker"), iox.as_ref()).map_err(|e| e.to_string())?;
+    if cleanup.removed + cleanup.failed > 0 {
+        info!(
+            "removed the resources of {} dead node(s) ({} failed)",
+            cleanup.removed, cleanup.failed
+        );
+    }
+    let e = |e: pipetrack_common::ipc::IpcError| e.to_string();
+    let dets = Inlet::<Detection>::create(&node, &topics.service(&DETECTIONS), &DETECTIONS).map_err(e)?;
+    let track_out = Outlet::<TrackState>::create(&node, &topics.service(&TRACK), &TRACK).map_err(e)?;
+    let hint_out = Outlet::<SearchHint>::create(&node, &topics.service(&HINT), &HINT).map_err(e)?;
+    let mut beat = Beat::create(&node, &topics.prefix, StageId::Tracker, topics.heartbeat()).map_err(e)?;
+    let mut systemd = Systemd::new();
+
+    let waitset = WaitSetBuilder::new()
+        .create::<pipetrack_common::ipc::Ipc>()
+        .map_err(|e| format!("cannot create waitset: {e:?}"))?;
+    let guard = waitset
+        .attach_notification(dets.listener())
+        .map_err(|e| format!("cannot attach to the detection events: {e:?}"))?;
+    info!("tracker: {} → {}, {}", dets.name(), track_out.name(), hint_out.name());
+    systemd.ready("tracking");
+
+    let mut last: Option<(u64, u64)> = None;
+    loop {
+        let mut wait = beat.due_in(monotonic_ns()).max(Duration::from_millis(1));
+        if let Some(m) = systemd.max_sleep() {
+            wait = wait.min(m);
+        }
+        let mut woke = false;
+        match waitset.wait_and_process_once_with_timeout(
+            |id| {
+                woke |= id.has_event_from(&guard);
+                CallbackProgression::Continue
+            },
+            wait,
+        ) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => return Err(format!("waitset: {e:?}")),
+        }
+        if woke {
+            dets.drain_events();
+            loop {
+                let det = match dets.receive() {
+                    Ok(Some(d)) => d,
+                    Ok(None) => break,
+                    Err(err) => {
+                        warn!("{err}");
+                        break;
+                    }
+                };
+                beat.received();
+                if let Some((seq, ts)) = last {
+                    if det.timestamp_ns <= ts {
+                        beat.skipped(SkipReason::OutOfOrder, 1);
+                        continue;
+                    }
+                    if det.seq > seq + 1 {
+                        beat.skipped(SkipReason::Missed, det.seq - seq - 1);
+                    }
+                }
+                last = Some((det.seq, det.timestamp_ns));
+                let state = tracker.update(&det);
+                let sent = track_out.send(&state).and_then(|_| hint_out.send(&state.hint));
+                match sent {
+                    Ok(_) => beat.published(state.seq),
+                    Err(err) => {
+                        warn!("{err}");
+                        beat.skipped(SkipReason::SendFailed, 1);
+                    }
+                }
+            }
+        }
+        beat.tick(monotonic_ns());
+        systemd.ping();
+    }
+    systemd.stopping();
+    beat.send_stopping();
+    let c = beat.counters();
+    info!(
+        "tracker stopping: {} track states, skipped {:?}",
+        c.published, c.skipped
+    );
+    Ok(())
+}
