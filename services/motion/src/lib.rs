@@ -38,6 +38,7 @@
 pub mod config;
 pub mod control;
 mod controller;
+pub mod link;
 pub mod mixer;
 pub mod pid;
 
