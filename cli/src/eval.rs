@@ -61,10 +61,18 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         let set = format!("synthetic n={} seed={}", args.synthetic, args.seed);
         let mut all = Vec::new();
         for &m in &args.method {
-            let params = VisionParams { method: m, ..base.clone() };
+            let params = VisionParams {
+                method: m,
+                ..base.clone()
+            };
             let bar = crate::detect::progress_bar(args.synthetic);
             bar.set_message(format!("{} on synthetic frames", m.name()));
-            let results = synthetic::evaluate(&params, Tolerance::SYNTHETIC, synthetic::synthetic_cases(args.synthetic, args.seed), |_| bar.inc(1));
+            let results = synthetic::evaluate(
+                &params,
+                Tolerance::SYNTHETIC,
+                synthetic::synthetic_cases(args.synthetic, args.seed),
+                |_| bar.inc(1),
+            );
             bar.finish_and_clear();
             all.push((m.name().to_string(), results));
         }
@@ -78,9 +86,15 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         let cases = synthetic::labelled_cases(labels)?;
         let mut all = Vec::new();
         for &m in &args.method {
-            let params = VisionParams { method: m, ..base.clone() };
+            let params = VisionParams {
+                method: m,
+                ..base.clone()
+            };
             let ok = cases.iter().filter_map(|c| c.as_ref().ok()).cloned();
-            all.push((m.name().to_string(), synthetic::evaluate(&params, Tolerance::REAL, ok, |_| {})));
+            all.push((
+                m.name().to_string(),
+                synthetic::evaluate(&params, Tolerance::REAL, ok, |_| {}),
+            ));
         }
         for (file, e) in cases.iter().filter_map(|c| c.as_ref().err()) {
             eprintln!("pipetrack: {file}: {e}");
@@ -90,7 +104,11 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             let ok: Vec<_> = cases.iter().filter_map(|c| c.as_ref().ok()).collect();
             let files: Vec<PathBuf> = ok.iter().map(|(f, _, _)| dir.join(f)).collect();
             let refs = reference::run_reference(&files, 1)?;
-            let results = ok.iter().zip(refs).map(|((name, _, truth), r)| reference_case(name, truth, &r, Tolerance::REAL)).collect();
+            let results = ok
+                .iter()
+                .zip(refs)
+                .map(|((name, _, truth), r)| reference_case(name, truth, &r, Tolerance::REAL))
+                .collect();
             all.push(("opencv".into(), results));
         }
         report(&set, &all, args);
@@ -114,21 +132,36 @@ fn reference_on_synthetic(n: usize, seed: u64) -> Result<Vec<CaseResult>, String
     let refs = reference::run_reference(&files, 1);
     let _ = std::fs::remove_dir_all(&dir);
     let refs = refs?;
-    Ok(truths.iter().zip(refs).map(|((name, truth), r)| reference_case(name, truth, &r, Tolerance::SYNTHETIC)).collect())
+    Ok(truths
+        .iter()
+        .zip(refs)
+        .map(|((name, truth), r)| reference_case(name, truth, &r, Tolerance::SYNTHETIC))
+        .collect())
 }
 
 fn reference_case(name: &str, truth: &CaseTruth, r: &reference::ReferenceResult, tol: Tolerance) -> CaseResult {
-    let mut detection = pipetrack_common::Detection { found: r.pipe_found, ..Default::default() };
+    let mut detection = pipetrack_common::Detection {
+        found: r.pipe_found,
+        ..Default::default()
+    };
     detection.angle_deg = r.angle_deg.unwrap_or(0.0) as f32;
     detection.offset_px = r.offset_px.unwrap_or(f64::NAN) as f32;
     detection.width_px = r.width_px.unwrap_or(0.0) as f32;
     detection.timings.us[0] = (r.ms.get("total").copied().unwrap_or(0.0) * 1000.0) as f32;
     let outcome = judge(&detection, truth.pipe, tol);
-    CaseResult { name: name.to_string(), truth: truth.clone(), detection, outcome }
+    CaseResult {
+        name: name.to_string(),
+        truth: truth.clone(),
+        detection,
+        outcome,
+    }
 }
 
 fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
-    let mut groups: Vec<String> = all.iter().flat_map(|(_, r)| r.iter().map(|c| c.truth.group.clone())).collect();
+    let mut groups: Vec<String> = all
+        .iter()
+        .flat_map(|(_, r)| r.iter().map(|c| c.truth.group.clone()))
+        .collect();
     groups.sort();
     groups.dedup();
     if !args.json {
@@ -140,8 +173,24 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
     }
     for (method, results) in all {
         let mut rows: Vec<(String, Summary)> = vec![("all".into(), synthetic::summarize(results))];
+        // Levels first ("hard" for "hard/pool"), then every group.
+        let mut levels: Vec<&str> = groups
+            .iter()
+            .filter_map(|g| g.split_once('/').map(|(l, _)| l))
+            .collect();
+        levels.dedup();
+        for l in levels {
+            let prefix = format!("{l}/");
+            rows.push((
+                l.to_string(),
+                synthetic::summarize(results.iter().filter(|r| r.truth.group.starts_with(&prefix))),
+            ));
+        }
         for g in &groups {
-            rows.push((g.clone(), synthetic::summarize(results.iter().filter(|r| &r.truth.group == g))));
+            rows.push((
+                g.clone(),
+                synthetic::summarize(results.iter().filter(|r| &r.truth.group == g)),
+            ));
         }
         for (group, s) in &rows {
             if args.json {
@@ -162,15 +211,22 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
                 };
                 println!("{}", serde_json::to_string(&line).unwrap_or_default());
             } else {
+                let pct = |n: usize, v: f64| {
+                    if n == 0 {
+                        "-".to_string()
+                    } else {
+                        format!("{:.1}%", 100.0 * v)
+                    }
+                };
                 println!(
-                    "{:<8} {:<22} {:>6} {:>6} {:>7.1}% {:>7} {:>7.1}% {:>8.2} {:>9.2} {:>8.3}",
+                    "{:<8} {:<22} {:>6} {:>6} {:>8} {:>7} {:>8} {:>8.2} {:>9.2} {:>8.3}",
                     method,
                     group,
                     s.frames,
                     s.pipe_frames,
-                    100.0 * s.hit_rate,
+                    pct(s.pipe_frames, s.hit_rate),
                     s.no_pipe_frames,
-                    100.0 * s.false_rate,
+                    pct(s.no_pipe_frames, s.false_rate),
                     s.angle_rms_deg,
                     s.offset_rms_px,
                     s.median_ms
@@ -182,7 +238,10 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
                 let d = &r.detection;
                 let extra = match r.outcome {
                     Outcome::Hit { angle_err, offset_err } | Outcome::Wrong { angle_err, offset_err } => {
-                        format!("angle err {angle_err:+.1} offset err {}", offset_err.map_or("-".into(), |e| format!("{e:+.1}")))
+                        format!(
+                            "angle err {angle_err:+.1} offset err {}",
+                            offset_err.map_or("-".into(), |e| format!("{e:+.1}"))
+                        )
                     }
                     _ => String::new(),
                 };
