@@ -11,9 +11,16 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct TrackerConfig {
     /// Process noise: spectral density of the white acceleration driving the
-    /// angle, (deg/s²)²·s. Default 100 (the angle rate wanders by ~10 deg/s in 1 s).
+    /// angle, (deg/s²)²·s. Default 400 (the angle rate wanders by ~20 deg/s in
+    /// 1 s). Sized for the lag of the constant-velocity model: under a steady
+    /// acceleration `a` it trails by about `a·√(R·T/q)` (R the measurement
+    /// variance, T the frame interval), ≈0.6° for the 33 deg/s² turns of a
+    /// ±30° swing over 6 s at 30 fps; the former 100 trailed by ≈1.2°, worse
+    /// than the detections themselves on the synthetic tracking sequence.
     pub accel_psd_angle: f64,
-    /// Process noise for the offset, (px/s²)²·s. Default 2500 (~50 px/s in 1 s).
+    /// Process noise for the offset, (px/s²)²·s. Default 10000 (~100 px/s in
+    /// 1 s): a lag of ≈2.6 px on the 234 px/s² turns of a ±120 px swing over
+    /// 4.5 s (≈5 px with the former 2500).
     pub accel_psd_offset: f64,
     /// Process noise for the width, (px/s²)²·s. Default 100 (~10 px/s in 1 s).
     pub accel_psd_width: f64,
@@ -65,8 +72,8 @@ pub struct TrackerConfig {
 impl Default for TrackerConfig {
     fn default() -> Self {
         TrackerConfig {
-            accel_psd_angle: 100.0,
-            accel_psd_offset: 2_500.0,
+            accel_psd_angle: 400.0,
+            accel_psd_offset: 10_000.0,
             accel_psd_width: 100.0,
             meas_std_angle_deg: 2.0,
             meas_std_offset_px: 6.0,

@@ -130,15 +130,26 @@ fn converges_on_noisy_constant_velocity_truth() {
     }
     let s = *tr.state();
     let truth = TRUTH.at(t_of(249));
+    // The last estimate is within 3σ of the filter's own uncertainty (and
+    // that uncertainty is well below the measurement noise).
+    let sd = |i: usize| (s.covariance_diag[i] as f64).sqrt();
+    assert!(sd(0) < cfg.meas_std_angle_deg && sd(1) < cfg.meas_std_offset_px && sd(2) < cfg.meas_std_width_px);
     assert!(
-        angle_diff_deg(s.angle_deg as f64, truth.0).abs() < 1.5,
+        angle_diff_deg(s.angle_deg as f64, truth.0).abs() < 3.0 * sd(0),
         "angle {}",
         s.angle_deg
     );
-    assert!((s.offset_px as f64 - truth.1).abs() < 5.0, "offset {}", s.offset_px);
-    assert!((s.width_px as f64 - truth.2).abs() < 5.0, "width {}", s.width_px);
+    assert!(
+        (s.offset_px as f64 - truth.1).abs() < 3.0 * sd(1),
+        "offset {}",
+        s.offset_px
+    );
+    assert!(
+        (s.width_px as f64 - truth.2).abs() < 3.0 * sd(2),
+        "width {}",
+        s.width_px
+    );
     // The rates are learned, within 3σ of the filter's own uncertainty.
-    let sd = |i: usize| (s.covariance_diag[i] as f64).sqrt();
     assert!(
         (s.angle_rate_dps as f64 - TRUTH.angle_rate).abs() < 3.0 * sd(3),
         "{}",
