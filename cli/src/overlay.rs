@@ -28,7 +28,10 @@ pub fn draw_detection(frame: &FrameBuf, det: &Detection) -> image::RgbImage {
         for e in &det.edges {
             draw_line(&mut img, e.to_array(), EDGE, thick);
         }
-        let axis = geometry::Axis { angle_deg: det.angle_deg as f64, offset_px: det.offset_px as f64 };
+        let axis = geometry::Axis {
+            angle_deg: det.angle_deg as f64,
+            offset_px: det.offset_px as f64,
+        };
         if det.offset_px.is_finite() {
             if let Some(seg) = axis.clip_to_image(0.0, w, h) {
                 draw_line(&mut img, seg, AXIS, thick);
@@ -55,7 +58,10 @@ pub fn draw_track(img: &mut image::RgbImage, state: &TrackState) {
     }
     let (w, h) = (img.width() as usize, img.height() as usize);
     let thick = (w.max(h) / 320).max(1) as i32 + 1;
-    let axis = geometry::Axis { angle_deg: a, offset_px: o };
+    let axis = geometry::Axis {
+        angle_deg: a,
+        offset_px: o,
+    };
     if let Some(seg) = axis.clip_to_image(0.0, w, h) {
         if state.status == pipetrack_common::TrackStatus::Coasting {
             let [x1, y1, x2, y2] = seg;

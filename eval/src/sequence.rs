@@ -134,7 +134,14 @@ impl SequenceSpec {
 
     /// The base scene (module rules): always has a pipe, never occluders.
     pub fn base_scene(&self) -> SceneSpec {
-        let mut s = SceneSpec::random_with(self.seed, self.level, self.width, self.height, Some(self.floor), Some(true));
+        let mut s = SceneSpec::random_with(
+            self.seed,
+            self.level,
+            self.width,
+            self.height,
+            Some(self.floor),
+            Some(true),
+        );
         s.occluders.clear();
         s
     }
