@@ -8,6 +8,9 @@ use pipetrack_eval::{reference, synthetic};
 use pipetrack_vision::{Method, PipeDetector, VisionParams};
 use serde::Serialize;
 
+#[path = "bench_quality.rs"]
+mod bench_quality;
+
 /// Options of `pipetrack bench`.
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -30,6 +33,13 @@ enum BenchWhat {
         #[arg(long)]
         json: bool,
     },
+    /// Smoothing filters (box, median, Gaussian, bilateral): time per 640×480 frame beside
+    /// OpenCV's on the same frames, PSNR/SSIM against the clean frame, and the paper chain's hit
+    /// rate with each.
+    Filters(bench_quality::FiltersArgs),
+    /// Otsu vs maximum entropy: threshold, IoU with the true pipe mask, time and the paper chain's
+    /// hit rate with each, per frame and in total.
+    Thresholds(bench_quality::ThresholdsArgs),
 }
 
 /// The yardstick's stage names, in chain order, and ours for the same step.
@@ -56,6 +66,8 @@ struct Row {
 pub fn run(args: &BenchArgs) -> Result<(), String> {
     match &args.what {
         BenchWhat::Detect { frames, repeat, json } => bench_detect(*frames, *repeat, *json),
+        BenchWhat::Filters(a) => bench_quality::run_filters(a),
+        BenchWhat::Thresholds(a) => bench_quality::run_thresholds(a),
     }
 }
 

@@ -7,6 +7,7 @@
 
 pub mod images;
 pub mod labels;
+pub mod quality;
 pub mod reference;
 pub mod score;
 pub mod sequence;
