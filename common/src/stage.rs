@@ -29,6 +29,10 @@ pub struct StageArgs {
     /// valid TOML is taken as a string). The supervisor uses this to point
     /// motion at the fake leg controller's pseudo terminal.
     pub sets: Vec<(String, String)>,
+    /// `--check`: load and validate the configuration, print `config ok`,
+    /// exit 0 (or the error, exit 1) without opening any port. The
+    /// supervisor runs this for every stage before starting any.
+    pub check: bool,
 }
 
 impl StageArgs {
@@ -45,9 +49,10 @@ impl StageArgs {
             if a == "--help" || a == "-h" {
                 return Err(ArgsOutcome::Exit(format!(
                     "pipetrack-{stage}: the {stage} stage of pipetrack\n\n\
-                     usage: pipetrack-{stage} [--config FILE] [--set KEY=VALUE]...\n\n\
+                     usage: pipetrack-{stage} [--config FILE] [--set KEY=VALUE]... [--check]\n\n\
                      --config FILE     TOML configuration ([topics] and [{stage}] sections; see deploy/pipetrack.toml)\n\
                      --set KEY=VALUE   override one setting, e.g. --set {stage}.key=value\n\
+                     --check           validate the configuration and exit\n\
                      Logging: RUST_LOG (default info). Stops on SIGTERM or SIGINT."
                 )));
             } else if a == "--version" || a == "-V" {
@@ -62,6 +67,8 @@ impl StageArgs {
                 }
             } else if let Some(p) = a.strip_prefix("--config=") {
                 out.config = Some(PathBuf::from(p));
+            } else if a == "--check" {
+                out.check = true;
             } else if a == "--set" || a.starts_with("--set=") {
                 let kv = match a.strip_prefix("--set=") {
                     Some(kv) => kv.to_string(),
@@ -605,6 +612,7 @@ mod tests {
         let a = args(&["--set", "motion.link.port=/dev/pts/3", "--set=topics.heartbeat_ms=50"]).unwrap();
         assert_eq!(a.sets.len(), 2);
         assert!(matches!(args(&["--set", "novalue"]), Err(ArgsOutcome::Error(_))));
+        assert!(args(&["--check"]).unwrap().check);
     }
 
     #[test]

@@ -31,8 +31,17 @@ fn main() -> ExitCode {
 fn run(args: &StageArgs) -> Result<(), String> {
     let topics = TopicsConfig::load(args)?;
     let cfg: CaptureConfig = args.section("capture").map_err(|e| e.to_string())?;
-    cfg.validate().map_err(|e| e.to_string())?;
+    cfg.validate().map_err(|e| format!("config `{}`: {e}", args.origin()))?;
     let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
+    if args.check {
+        // A folder must exist and hold images; a camera is not opened (it
+        // may be in use by the running stage).
+        if cfg.source == pipetrack_capture::SourceKind::Folder {
+            pipetrack_capture::folder::FolderSource::open(&cfg.folder, cfg.fps).map_err(|e| e.to_string())?;
+        }
+        println!("pipetrack-capture: config ok");
+        return Ok(());
+    }
     let mut source = open_source(&cfg).map_err(|e| e.to_string())?;
 
     let (node, cleanup) = open_node(&node_name(&topics.prefix, "capture"), iox.as_ref()).map_err(|e| e.to_string())?;

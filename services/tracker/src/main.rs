@@ -35,7 +35,11 @@ fn main() -> ExitCode {
 fn run(args: &StageArgs) -> Result<(), String> {
     let topics = TopicsConfig::load(args)?;
     let cfg: TrackerConfig = args.section("tracker").map_err(|e| e.to_string())?;
-    let mut tracker = Tracker::new(cfg).map_err(|e| e.to_string())?;
+    let mut tracker = Tracker::new(cfg).map_err(|e| format!("config `{}`: {e}", args.origin()))?;
+    if args.check {
+        println!("pipetrack-tracker: config ok");
+        return Ok(());
+    }
     let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
 
     let (node, cleanup) = open_node(&node_name(&topics.prefix, "tracker"), iox.as_ref()).map_err(|e| e.to_string())?;

@@ -42,6 +42,10 @@ fn run(args: &StageArgs) -> Result<(), String> {
     let params: VisionParams = args.section("vision").map_err(|e| e.to_string())?;
     let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
     let mut detector = PipeDetector::new(&params);
+    if args.check {
+        println!("pipetrack-vision: config ok");
+        return Ok(());
+    }
 
     let (node, cleanup) = open_node(&node_name(&topics.prefix, "vision"), iox.as_ref()).map_err(|e| e.to_string())?;
     if cleanup.removed + cleanup.failed > 0 {
