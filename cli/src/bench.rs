@@ -82,22 +82,25 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Medians per stage (ms) and of the total, over frames of per-frame medians.
 fn time_method(method: Method, frames: &[pipetrack_common::FrameBuf], repeat: usize) -> ([f64; Stage::COUNT], f64) {
-    let mut det = PipeDetector::new(&VisionParams { method, ..Default::default() });
+    let mut det = PipeDetector::new(&VisionParams {
+        method,
+        ..Default::default()
+    });
     let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); Stage::COUNT];
     let mut totals = Vec::new();
     for f in frames {
         let _ = det.detect(&f.view(), None); // warm-up
         let runs: Vec<StageTimings> = (0..repeat).map(|_| det.detect(&f.view(), None).timings).collect();
-        for s in 0..Stage::COUNT {
+        for (s, stage) in per_stage.iter_mut().enumerate() {
             let mut v: Vec<f64> = runs.iter().map(|t| t.us[s] as f64 / 1000.0).collect();
-            per_stage[s].push(median(&mut v));
+            stage.push(median(&mut v));
         }
         let mut t: Vec<f64> = runs.iter().map(|t| t.total_ms()).collect();
         totals.push(median(&mut t));
     }
     let mut out = [0.0; Stage::COUNT];
-    for s in 0..Stage::COUNT {
-        out[s] = median(&mut per_stage[s]);
+    for (o, stage) in out.iter_mut().zip(per_stage.iter_mut()) {
+        *o = median(stage);
     }
     (out, median(&mut totals))
 }
@@ -116,7 +119,7 @@ fn bench_detect(n: usize, repeat: usize, json: bool) -> Result<(), String> {
     }
     eprintln!("timing pipetrack on {n} frames × {repeat} runs …");
     let (paper, paper_total) = time_method(Method::Paper, &frames, repeat);
-    let (_, robust_total) = time_method(Method::Robust, &frames, repeat);
+    let (robust, robust_total) = time_method(Method::Robust, &frames, repeat);
     eprintln!("timing the OpenCV yardstick on the same frames …");
     let refs = reference::run_reference(&files, repeat);
     let _ = std::fs::remove_dir_all(&dir);
@@ -126,20 +129,42 @@ fn bench_detect(n: usize, repeat: usize, json: bool) -> Result<(), String> {
         let mut v: Vec<f64> = refs.iter().filter_map(|r| r.ms.get(name).copied()).collect();
         let cv = median(&mut v);
         let ours = paper[stage as usize];
-        rows.push(Row { stage: name.into(), pipetrack_ms: ours, opencv_ms: cv, ratio: ours / cv });
+        rows.push(Row {
+            stage: name.into(),
+            pipetrack_ms: ours,
+            opencv_ms: cv,
+            ratio: ours / cv,
+        });
     }
     let mut cv_totals: Vec<f64> = refs.iter().filter_map(|r| r.ms.get("total").copied()).collect();
     let cv_total = median(&mut cv_totals);
-    rows.push(Row { stage: "paper chain total".into(), pipetrack_ms: paper_total, opencv_ms: cv_total, ratio: paper_total / cv_total });
-    rows.push(Row { stage: "robust detector total".into(), pipetrack_ms: robust_total, opencv_ms: cv_total, ratio: robust_total / cv_total });
+    rows.push(Row {
+        stage: "paper chain total".into(),
+        pipetrack_ms: paper_total,
+        opencv_ms: cv_total,
+        ratio: paper_total / cv_total,
+    });
+    rows.push(Row {
+        stage: "robust detector total".into(),
+        pipetrack_ms: robust_total,
+        opencv_ms: cv_total,
+        ratio: robust_total / cv_total,
+    });
+    let robust_stages: Vec<(&str, f64)> = Stage::ALL.iter().map(|&s| (s.name(), robust[s as usize])).collect();
     if json {
-        let obj = serde_json::json!({ "frames": n, "repeat": repeat, "width": 640, "height": 480, "rows": rows });
+        let obj = serde_json::json!({
+            "frames": n, "repeat": repeat, "width": 640, "height": 480, "rows": rows,
+            "robust_stages_ms": robust_stages.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>(),
+        });
         println!("{obj}");
     } else {
         println!("{n} synthetic 640×480 frames, {repeat} runs each, one thread; medians (ms)");
         println!("{:<24} {:>12} {:>12} {:>8}", "stage", "pipetrack", "OpenCV", "ratio");
         for r in &rows {
-            println!("{:<24} {:>12.4} {:>12.4} {:>7.2}×", r.stage, r.pipetrack_ms, r.opencv_ms, r.ratio);
+            println!(
+                "{:<24} {:>12.4} {:>12.4} {:>7.2}×",
+                r.stage, r.pipetrack_ms, r.opencv_ms, r.ratio
+            );
         }
     }
     Ok(())

@@ -38,7 +38,10 @@ pub fn detect_line<'a>(file: &'a str, det: &Detection, ms: f64) -> DetectLine<'a
         width_px: if found { num(det.width_px, 2) } else { None },
         confidence: ((det.confidence as f64) * 1000.0).round() / 1000.0,
         edges: if found {
-            det.edges.iter().map(|e| e.to_array().map(|v| (v * 10.0).round() / 10.0)).collect()
+            det.edges
+                .iter()
+                .map(|e| e.to_array().map(|v| (v * 10.0).round() / 10.0))
+                .collect()
         } else {
             Vec::new()
         },
@@ -65,8 +68,12 @@ pub fn run(args: &DetectArgs) -> Result<usize, String> {
     let progress = progress_bar(args.files.len());
     let mut failed = 0;
     if !args.json {
-        writeln!(out, "{:<40} {:>5} {:>8} {:>8} {:>7} {:>5} {:>7}", "file", "found", "angle°", "offset", "width", "conf", "ms")
-            .map_err(io_err)?;
+        writeln!(
+            out,
+            "{:<40} {:>5} {:>8} {:>8} {:>7} {:>5} {:>7}",
+            "file", "found", "angle°", "offset", "width", "conf", "ms"
+        )
+        .map_err(io_err)?;
     }
     for path in &args.files {
         let name = path.display().to_string();
@@ -122,7 +129,10 @@ pub fn run(args: &DetectArgs) -> Result<usize, String> {
 
 /// `DIR/<file stem>.png`.
 pub fn overlay_path(dir: &Path, input: &Path) -> PathBuf {
-    let stem = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "frame".into());
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "frame".into());
     dir.join(format!("{stem}.png"))
 }
 

@@ -32,9 +32,19 @@ pub fn parse_labels(text: &str) -> Result<Vec<Label>, String> {
         return Err("empty label file".into());
     }
     let header = rows.remove(0);
-    let col = |name: &str| header.iter().position(|h| h == name).ok_or(format!("no column {name:?} in the header"));
-    let (cf, cp, ca, co, cw) =
-        (col("file")?, col("pipe_present")?, col("angle_deg")?, col("offset_px")?, col("width_px")?);
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or(format!("no column {name:?} in the header"))
+    };
+    let (cf, cp, ca, co, cw) = (
+        col("file")?,
+        col("pipe_present")?,
+        col("angle_deg")?,
+        col("offset_px")?,
+        col("width_px")?,
+    );
     let mut out = Vec::new();
     for (i, row) in rows.iter().enumerate() {
         let line = i + 2;
@@ -44,7 +54,9 @@ pub fn parse_labels(text: &str) -> Result<Vec<Label>, String> {
             if v.is_empty() {
                 return Ok(None);
             }
-            v.parse::<f64>().map(Some).map_err(|_| format!("row {line}: {:?} is not a number", v))
+            v.parse::<f64>()
+                .map(Some)
+                .map_err(|_| format!("row {line}: {:?} is not a number", v))
         };
         let present = match get(cp).trim() {
             "1" => true,

@@ -38,7 +38,10 @@ pub fn script_path() -> PathBuf {
 pub fn run_reference(files: &[PathBuf], repeat: usize) -> Result<Vec<ReferenceResult>, String> {
     let script = script_path();
     if !script.exists() {
-        return Err(format!("OpenCV reference not found at {} (set PIPETRACK_OPENCV_REFERENCE)", script.display()));
+        return Err(format!(
+            "OpenCV reference not found at {} (set PIPETRACK_OPENCV_REFERENCE)",
+            script.display()
+        ));
     }
     let out = Command::new("python3")
         .arg(&script)

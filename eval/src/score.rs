@@ -13,9 +13,15 @@ pub struct Tolerance {
 
 impl Tolerance {
     /// Synthetic frames (exact truth): 3° and 12 px.
-    pub const SYNTHETIC: Tolerance = Tolerance { angle_deg: 3.0, offset_px: 12.0 };
+    pub const SYNTHETIC: Tolerance = Tolerance {
+        angle_deg: 3.0,
+        offset_px: 12.0,
+    };
     /// Hand-labelled photos (labels good to about ±3–5°): 8° and 25 px.
-    pub const REAL: Tolerance = Tolerance { angle_deg: 8.0, offset_px: 25.0 };
+    pub const REAL: Tolerance = Tolerance {
+        angle_deg: 8.0,
+        offset_px: 25.0,
+    };
 }
 
 /// What a detection was, judged against the truth.
@@ -83,16 +89,33 @@ mod tests {
     use super::*;
 
     fn found(angle: f32, offset: f32) -> Detection {
-        Detection { found: true, angle_deg: angle, offset_px: offset, ..Default::default() }
+        Detection {
+            found: true,
+            angle_deg: angle,
+            offset_px: offset,
+            ..Default::default()
+        }
     }
 
     #[test]
     fn judges_every_case() {
         let tol = Tolerance::SYNTHETIC;
-        assert!(matches!(judge(&found(1.0, 2.0), Some((0.0, Some(0.0))), tol), Outcome::Hit { .. }));
-        assert!(matches!(judge(&found(4.0, 2.0), Some((0.0, Some(0.0))), tol), Outcome::Wrong { .. }));
-        assert!(matches!(judge(&found(1.0, 13.0), Some((0.0, Some(0.0))), tol), Outcome::Wrong { .. }));
-        assert!(matches!(judge(&found(1.0, 99.0), Some((0.0, None)), tol), Outcome::Hit { .. }));
+        assert!(matches!(
+            judge(&found(1.0, 2.0), Some((0.0, Some(0.0))), tol),
+            Outcome::Hit { .. }
+        ));
+        assert!(matches!(
+            judge(&found(4.0, 2.0), Some((0.0, Some(0.0))), tol),
+            Outcome::Wrong { .. }
+        ));
+        assert!(matches!(
+            judge(&found(1.0, 13.0), Some((0.0, Some(0.0))), tol),
+            Outcome::Wrong { .. }
+        ));
+        assert!(matches!(
+            judge(&found(1.0, 99.0), Some((0.0, None)), tol),
+            Outcome::Hit { .. }
+        ));
         assert_eq!(judge(&Detection::default(), Some((0.0, None)), tol), Outcome::Missed);
         assert_eq!(judge(&Detection::default(), None, tol), Outcome::CorrectReject);
         assert_eq!(judge(&found(0.0, 0.0), None, tol), Outcome::FalseDetection);
@@ -100,7 +123,10 @@ mod tests {
 
     #[test]
     fn angles_compare_modulo_180() {
-        assert!(matches!(judge(&found(89.0, 0.0), Some((-89.0, None)), Tolerance::REAL), Outcome::Hit { .. }));
+        assert!(matches!(
+            judge(&found(89.0, 0.0), Some((-89.0, None)), Tolerance::REAL),
+            Outcome::Hit { .. }
+        ));
     }
 
     #[test]

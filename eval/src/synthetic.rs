@@ -75,8 +75,16 @@ pub fn summarize<'a>(results: impl IntoIterator<Item = &'a CaseResult>) -> Summa
             _ => {}
         }
     }
-    s.hit_rate = if s.pipe_frames == 0 { 1.0 } else { s.hits as f64 / s.pipe_frames as f64 };
-    s.false_rate = if s.no_pipe_frames == 0 { 0.0 } else { s.false_detections as f64 / s.no_pipe_frames as f64 };
+    s.hit_rate = if s.pipe_frames == 0 {
+        1.0
+    } else {
+        s.hits as f64 / s.pipe_frames as f64
+    };
+    s.false_rate = if s.no_pipe_frames == 0 {
+        0.0
+    } else {
+        s.false_detections as f64 / s.no_pipe_frames as f64
+    };
     s.angle_rms_deg = if na == 0 { 0.0 } else { (a2 / na as f64).sqrt() };
     s.offset_rms_px = if no == 0 { 0.0 } else { (o2 / no as f64).sqrt() };
     times.sort_by(f64::total_cmp);
@@ -88,7 +96,7 @@ pub fn summarize<'a>(results: impl IntoIterator<Item = &'a CaseResult>) -> Summa
 pub fn evaluate(
     params: &VisionParams,
     tol: Tolerance,
-    cases: impl IntoIterator<Item = (String, FrameBuf, CaseTruth)>,
+    cases: impl IntoIterator<Item = Case>,
     mut on_result: impl FnMut(&CaseResult),
 ) -> Vec<CaseResult> {
     let mut detector = PipeDetector::new(params);
@@ -96,7 +104,12 @@ pub fn evaluate(
     for (name, frame, truth) in cases {
         let detection = detector.detect(&frame.view(), None);
         let outcome = judge(&detection, truth.pipe, tol);
-        let r = CaseResult { name, truth, detection, outcome };
+        let r = CaseResult {
+            name,
+            truth,
+            detection,
+            outcome,
+        };
         on_result(&r);
         out.push(r);
     }
@@ -105,7 +118,7 @@ pub fn evaluate(
 
 /// The standard synthetic set's frames with their truth, rendered lazily
 /// (`n` frames from `seed`; see `pipetrack_capture::synth::standard_set`).
-pub fn synthetic_cases(n: usize, seed: u64) -> impl Iterator<Item = (String, FrameBuf, CaseTruth)> {
+pub fn synthetic_cases(n: usize, seed: u64) -> impl Iterator<Item = Case> {
     use pipetrack_capture::synth;
     let specs = synth::standard_set(n, seed);
     let mut out = synth::SynthFrame::new(640, 480);
@@ -113,14 +126,23 @@ pub fn synthetic_cases(n: usize, seed: u64) -> impl Iterator<Item = (String, Fra
         synth::render(&spec, &mut out);
         let t = &out.truth;
         let pipe = t.pipe_present.then_some((t.angle_deg, Some(t.offset_px)));
-        let truth = CaseTruth { pipe, group: scene_group(&spec) };
+        let truth = CaseTruth {
+            pipe,
+            group: scene_group(&spec),
+        };
         (format!("synth{i:04}"), out.frame.clone(), truth)
     })
 }
 
+/// A named frame with its truth, as [`evaluate`] takes it.
+pub type Case = (String, FrameBuf, CaseTruth);
+
+/// A file that could not be read: its name and what went wrong.
+pub type CaseError = (String, String);
+
 /// The frames of a label file (`labels.csv` beside the images) with their
 /// truth; a file that cannot be read is reported as an error (name, message).
-pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<(String, FrameBuf, CaseTruth), (String, String)>>, String> {
+pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<Case, CaseError>>, String> {
     let dir = labels.parent().unwrap_or(Path::new("."));
     let rows = read_labels(labels)?;
     Ok(rows
@@ -129,7 +151,11 @@ pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<(String, FrameBuf, Cas
             let path = dir.join(&l.file);
             let truth = CaseTruth {
                 pipe: l.pipe_present.then_some((l.angle_deg.unwrap_or(f64::NAN), l.offset_px)),
-                group: if l.pipe_present { "pipe".into() } else { "no pipe".into() },
+                group: if l.pipe_present {
+                    "pipe".into()
+                } else {
+                    "no pipe".into()
+                },
             };
             match crate::load_frame(&path) {
                 Ok(f) => Ok((l.file.clone(), f, truth)),
