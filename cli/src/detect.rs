@@ -23,6 +23,14 @@ pub struct DetectLine<'a> {
     pub ms: f64,
 }
 
+/// The `--json` line of a file that could not be read, in the contract's
+/// field order.
+#[derive(Serialize)]
+pub struct ErrorLine<'a> {
+    pub file: &'a str,
+    pub error: &'a str,
+}
+
 /// The contract's view of a detection.
 pub fn detect_line<'a>(file: &'a str, det: &Detection, ms: f64) -> DetectLine<'a> {
     let num = |v: f32, digits: i32| {
@@ -83,7 +91,8 @@ pub fn run(args: &DetectArgs) -> Result<usize, String> {
                 failed += 1;
                 tracing::warn!(file = %name, error = %e, "skipped");
                 if args.json {
-                    let line = serde_json::json!({ "file": name, "error": e });
+                    let line =
+                        serde_json::to_string(&ErrorLine { file: &name, error: &e }).map_err(|e| e.to_string())?;
                     writeln!(out, "{line}").map_err(io_err)?;
                 } else {
                     writeln!(out, "{name:<40} error: {e}").map_err(io_err)?;

@@ -140,7 +140,8 @@ pub fn run(args: &TrackArgs) -> Result<usize, String> {
                 failed += 1;
                 tracing::warn!(file = %name, error = %e, "skipped");
                 if args.json {
-                    let line = serde_json::json!({ "file": name, "error": e });
+                    let line = serde_json::to_string(&crate::detect::ErrorLine { file: &name, error: &e })
+                        .map_err(|e| e.to_string())?;
                     writeln!(out, "{line}").map_err(io_err)?;
                 } else {
                     writeln!(out, "{name:<40} error: {e}").map_err(io_err)?;
