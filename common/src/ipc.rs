@@ -445,3 +445,115 @@ impl FrameInlet {
             .map_err(|e| IpcError::new(format!("receive on {}", self.name), e))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::topics::{LegStatus, DETECTIONS, LEGS};
+    use crate::{Detection, PixelFormat};
+
+    fn node(tag: &str) -> (Node<Ipc>, String) {
+        let prefix = format!("ipc-test-{}-{tag}", std::process::id());
+        let (n, _) = open_node(&format!("{prefix}/n"), None).unwrap();
+        (n, prefix)
+    }
+
+    fn header(seq: u64, w: u32, h: u32) -> FrameHeader {
+        FrameHeader {
+            seq,
+            timestamp_ns: seq + 1,
+            width: w,
+            height: h,
+            stride: w * 3,
+            format: PixelFormat::Rgb8 as u8,
+            reserved: [0; 3],
+        }
+    }
+
+    #[test]
+    fn a_slow_frame_subscriber_gets_the_newest_frame() {
+        let (n, p) = node("frames");
+        let name = format!("{p}/frames");
+        let inlet = FrameInlet::create(&n, &name).unwrap();
+        let outlet = FrameOutlet::create(&n, &name, 4 * 2 * 3).unwrap();
+        for seq in 0..5u64 {
+            let r = outlet.publish(header(seq, 4, 2), |buf| {
+                buf.fill(seq as u8);
+                Ok::<(), ()>(())
+            });
+            assert_eq!(r.unwrap(), Ok(1), "reached the one subscriber");
+        }
+        // Five published, never read: the queue of one holds the newest.
+        let s = inlet.receive().unwrap().expect("a frame");
+        assert_eq!(s.user_header().seq, 4);
+        assert!(s.payload().iter().all(|&b| b == 4) && s.payload().len() == 24);
+        drop(s);
+        assert!(inlet.receive().unwrap().is_none(), "no backlog");
+    }
+
+    #[test]
+    fn frame_publisher_checks_sizes_and_returns_fill_errors() {
+        let (n, p) = node("checks");
+        let outlet = FrameOutlet::create(&n, &format!("{p}/frames"), 100).unwrap();
+        assert!(
+            outlet.publish(header(0, 10, 10), |_| Ok::<(), ()>(())).is_err(),
+            "300 B > 100 B"
+        );
+        let bad = FrameHeader {
+            format: 9,
+            ..header(0, 2, 2)
+        };
+        assert!(outlet.publish(bad, |_| Ok::<(), ()>(())).is_err());
+        assert_eq!(
+            outlet.publish(header(0, 2, 2), |_| Err("no pixels")).unwrap(),
+            Err("no pixels")
+        );
+    }
+
+    #[test]
+    fn fixed_topics_keep_order_and_bound_the_queue() {
+        let (n, p) = node("fixed");
+        let name = format!("{p}/detections");
+        let inlet = Inlet::<Detection>::create(&n, &name, &DETECTIONS).unwrap();
+        let outlet = Outlet::<Detection>::create(&n, &name, &DETECTIONS).unwrap();
+        for seq in 0..6u64 {
+            outlet
+                .send(&Detection {
+                    seq,
+                    ..Detection::default()
+                })
+                .unwrap();
+        }
+        // Queue of 4: the two oldest were overwritten (safe overflow), the
+        // rest arrive in order.
+        let got: Vec<u64> = std::iter::from_fn(|| inlet.receive().unwrap()).map(|d| d.seq).collect();
+        assert_eq!(got, [2, 3, 4, 5]);
+        // History 1 on `legs`: a late subscriber gets the last status at once.
+        let legs = format!("{p}/legs");
+        let out = Outlet::<LegStatus>::create(&n, &legs, &LEGS).unwrap();
+        out.send(&LegStatus {
+            battery_v: 14.5,
+            ..LegStatus::default()
+        })
+        .unwrap();
+        let late = Inlet::<LegStatus>::create(&n, &legs, &LEGS).unwrap();
+        // The history is delivered on the publisher's next update.
+        out.send(&LegStatus {
+            battery_v: 14.0,
+            ..LegStatus::default()
+        })
+        .unwrap();
+        let v: Vec<f32> = std::iter::from_fn(|| late.receive().unwrap())
+            .map(|s| s.battery_v)
+            .collect();
+        assert_eq!(v.last(), Some(&14.0));
+        assert!(!v.is_empty());
+    }
+
+    #[test]
+    fn monotonic_clock_advances() {
+        let a = monotonic_ns();
+        std::thread::sleep(Duration::from_millis(2));
+        assert!(monotonic_ns() >= a + 2_000_000);
+    }
+}
