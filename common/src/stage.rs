@@ -664,6 +664,14 @@ mod tests {
     }
 
     #[test]
+    fn the_deployed_iceoryx2_config_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/iceoryx2.toml");
+        let c = crate::ipc::load_iceoryx2_config(&path).unwrap();
+        assert_eq!(c.global.root_path().to_string(), "/run/pipetrack/iceoryx2/");
+        assert_eq!(c.defaults.publish_subscribe.max_subscribers, 3);
+    }
+
+    #[test]
     fn the_deployed_graph_matches_the_topic_specs() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/pipetrack.toml");
         let graph = load_graph(&path).unwrap();

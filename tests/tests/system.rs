@@ -479,3 +479,68 @@ fn a_config_error_is_a_clear_message_and_a_failure() {
     assert!(err.contains("invalid TOML"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_deployed_configs_pass_every_stage_check() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dev = root.join("deploy/pipetrack.toml");
+    let robot = root.join("deploy/robot.toml");
+    let iox = format!(
+        "topics.iceoryx2_config={:?}",
+        root.join("deploy/iceoryx2.toml").display().to_string()
+    );
+    for stage in StageId::ALL {
+        let bin = bin_dir().join(format!("pipetrack-{}", stage.name()));
+        let mut runs = vec![vec![
+            "--config".to_string(),
+            dev.display().to_string(),
+            "--check".into(),
+        ]];
+        let mut robot_run = vec![
+            "--config".to_string(),
+            robot.display().to_string(),
+            "--set".into(),
+            iox.clone(),
+            "--check".into(),
+        ];
+        if stage == StageId::Capture {
+            // This build has no V4L2 support; the camera section is still parsed and checked.
+            robot_run.extend(["--set".to_string(), "capture.source=\"synthetic\"".to_string()]);
+        }
+        runs.push(robot_run);
+        for args in runs {
+            let out = Command::new(&bin).args(&args).output().unwrap();
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.success() && text.contains("config ok"),
+                "{} {args:?}: {}",
+                stage.name(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
+    // The robot config without that override names the missing feature.
+    let out = Command::new(bin_dir().join("pipetrack-capture"))
+        .args(["--config", &robot.display().to_string(), "--set", &iox, "--check"])
+        .output()
+        .unwrap();
+    if !out.status.success() {
+        assert!(String::from_utf8_lossy(&out.stderr).contains("`camera` feature"));
+    }
+}
+
+#[test]
+fn the_systemd_units_pass_systemd_analyze_verify() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = Command::new("bash")
+        .arg(root.join("deploy/verify-units.sh"))
+        .arg(bin_dir())
+        .output()
+        .expect("run deploy/verify-units.sh (needs systemd-analyze: apt-get install systemd)");
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
