@@ -664,6 +664,54 @@ mod tests {
     }
 
     #[test]
+    fn heartbeats_carry_counters_state_and_rate() {
+        let prefix = format!("stage-test-{}", std::process::id());
+        let (node, _) = crate::ipc::open_node(&format!("{prefix}/n"), None).unwrap();
+        let inlet = crate::ipc::Inlet::<Heartbeat>::create(
+            &node,
+            &topics::heartbeat_service_name(&prefix, StageId::Tracker),
+            &HEARTBEAT,
+        )
+        .unwrap();
+        let mut beat = Beat::create(&node, &prefix, StageId::Tracker, Duration::from_millis(100)).unwrap();
+        let t0 = monotonic_ns();
+        assert!(beat.tick(t0), "the first heartbeat is due at once");
+        let hb = inlet.latest().unwrap().unwrap().0;
+        assert_eq!(
+            (hb.stage_id(), hb.stage_state()),
+            (Some(StageId::Tracker), Some(StageState::Starting))
+        );
+        assert!(!beat.tick(t0 + 1_000_000), "not due yet");
+        for seq in 0..10 {
+            beat.received();
+            beat.published(seq);
+        }
+        beat.skipped(SkipReason::Missed, 2);
+        assert!(beat.tick(t0 + 100_000_000));
+        let hb = inlet.latest().unwrap().unwrap().0;
+        assert_eq!(hb.stage_state(), Some(StageState::Running));
+        assert_eq!(
+            (hb.published, hb.last_seq, hb.skipped[SkipReason::Missed as usize]),
+            (10, 9, 2)
+        );
+        // 10 outputs in the ~100 ms since the first heartbeat.
+        assert!((50.0..=110.0).contains(&hb.rate_hz), "{}", hb.rate_hz);
+        assert!(beat.tick(t0 + 200_000_000));
+        assert_eq!(inlet.latest().unwrap().unwrap().0.stage_state(), Some(StageState::Idle));
+        beat.set_degraded(true);
+        assert!(beat.tick(t0 + 300_000_000));
+        assert_eq!(
+            inlet.latest().unwrap().unwrap().0.stage_state(),
+            Some(StageState::Degraded)
+        );
+        beat.send_stopping();
+        assert_eq!(
+            inlet.latest().unwrap().unwrap().0.stage_state(),
+            Some(StageState::Stopping)
+        );
+    }
+
+    #[test]
     fn the_deployed_iceoryx2_config_loads() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/iceoryx2.toml");
         let c = crate::ipc::load_iceoryx2_config(&path).unwrap();

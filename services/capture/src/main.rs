@@ -9,6 +9,7 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use pipetrack_capture::source::reopen_with_backoff;
 use pipetrack_capture::{open_source, CaptureConfig, SourceError};
 use pipetrack_common::ipc::{monotonic_ns, open_node, FrameOutlet};
 use pipetrack_common::stage::{init_tracing, Backoff, Beat, StageArgs, Systemd, TopicsConfig};
@@ -108,42 +109,34 @@ fn run(args: &StageArgs) -> Result<(), String> {
                 beat.skipped(SkipReason::Invalid, 1);
             }
             Err(SourceError::Lost(e)) => {
-                let since = Instant::now();
                 warn!("source lost ({e}); reopening with backoff");
                 beat.set_degraded(true);
                 beat.tick(monotonic_ns());
-                loop {
-                    let d = backoff.next_delay();
-                    // Sleep in heartbeat-sized steps so status stays visible.
+                let back = reopen_with_backoff(source.as_mut(), &mut backoff, |d| {
+                    // Sleep in heartbeat-sized steps so the status stays visible.
                     let until = Instant::now() + d;
-                    let mut stop = false;
                     while Instant::now() < until {
                         let step = until.saturating_duration_since(Instant::now()).min(topics.heartbeat());
                         if node.wait(step).is_err() {
-                            stop = true;
-                            break;
+                            return false;
                         }
                         beat.tick(monotonic_ns());
                         systemd.ping();
                     }
-                    if stop {
-                        break;
+                    true
+                });
+                match back {
+                    Some(r) => {
+                        warn!(
+                            "source back after a gap of {:.2} s ({} attempt(s)): {}",
+                            r.gap_s,
+                            r.attempts,
+                            source.describe()
+                        );
+                        beat.reconnected();
                     }
-                    match source.reopen() {
-                        Ok(()) => {
-                            warn!(
-                                "source back after a gap of {:.2} s ({} attempt(s)): {}",
-                                since.elapsed().as_secs_f64(),
-                                backoff.attempts(),
-                                source.describe()
-                            );
-                            beat.reconnected();
-                            break;
-                        }
-                        Err(e) => warn!("reopen failed: {e}"),
-                    }
+                    None => break,
                 }
-                backoff.reset();
                 beat.set_degraded(false);
                 last_src_seq = None;
             }

@@ -115,9 +115,119 @@ impl Pacer {
     }
 }
 
+/// How a lost source came back ([`reopen_with_backoff`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reopened {
+    /// Seconds from the loss to the successful reopen: the gap in the frames.
+    pub gap_s: f64,
+    /// Reopen attempts, the successful one included.
+    pub attempts: u32,
+}
+
+/// Reopens a lost `source`: waits `backoff.next_delay()` (through `wait`,
+/// which returns `false` to abandon, e.g. on a termination request), calls
+/// [`FrameSource::reopen`], and repeats until it succeeds. The backoff is
+/// reset afterwards. Returns `None` when `wait` abandoned.
+///
+/// `wait(d)` must sleep about `d`; the capture stage sleeps in
+/// heartbeat-sized steps inside it so its heartbeat shows `Degraded`.
+pub fn reopen_with_backoff(
+    source: &mut dyn FrameSource,
+    backoff: &mut pipetrack_common::stage::Backoff,
+    mut wait: impl FnMut(Duration) -> bool,
+) -> Option<Reopened> {
+    let since = std::time::Instant::now();
+    backoff.reset();
+    let result = loop {
+        if !wait(backoff.next_delay()) {
+            break None;
+        }
+        match source.reopen() {
+            Ok(()) => {
+                break Some(Reopened {
+                    gap_s: since.elapsed().as_secs_f64(),
+                    attempts: backoff.attempts(),
+                })
+            }
+            Err(e) => tracing::warn!("reopen failed (attempt {}): {e}", backoff.attempts()),
+        }
+    };
+    backoff.reset();
+    result
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A source that is lost after `ok_frames` frames and reopens on the
+    /// `fail_reopens + 1`-th attempt.
+    struct Flaky {
+        ok_frames: u32,
+        fail_reopens: u32,
+        reopens: u32,
+    }
+
+    impl FrameSource for Flaky {
+        fn describe(&self) -> String {
+            "flaky".into()
+        }
+        fn max_frame_bytes(&self) -> usize {
+            3
+        }
+        fn grab(&mut self, _timeout: Duration) -> Result<Option<FrameMeta>, SourceError> {
+            if self.ok_frames == 0 {
+                return Err(SourceError::Lost("unplugged".into()));
+            }
+            self.ok_frames -= 1;
+            Ok(Some(
+                pipetrack_common::FrameBuf::new(1, 1, pipetrack_common::PixelFormat::Rgb8).meta,
+            ))
+        }
+        fn write_into(&mut self, _out: &mut [u8]) -> Result<(), SourceError> {
+            Ok(())
+        }
+        fn reopen(&mut self) -> Result<(), SourceError> {
+            self.reopens += 1;
+            if self.reopens <= self.fail_reopens {
+                Err(SourceError::Lost("still gone".into()))
+            } else {
+                self.ok_frames = 1;
+                Ok(())
+            }
+        }
+    }
+
+    #[test]
+    fn a_lost_source_is_reopened_with_doubling_delays() {
+        use pipetrack_common::stage::Backoff;
+        let ms = Duration::from_millis;
+        let mut src = Flaky {
+            ok_frames: 1,
+            fail_reopens: 3,
+            reopens: 0,
+        };
+        assert!(src.grab(ms(1)).unwrap().is_some());
+        assert!(matches!(src.grab(ms(1)), Err(SourceError::Lost(_))));
+        let mut backoff = Backoff::new(ms(10), ms(25));
+        let mut waits = Vec::new();
+        let r = reopen_with_backoff(&mut src, &mut backoff, |d| {
+            waits.push(d);
+            true
+        })
+        .unwrap();
+        assert_eq!(waits, [ms(10), ms(20), ms(25), ms(25)]);
+        assert_eq!(r.attempts, 4);
+        assert!(src.grab(ms(1)).unwrap().is_some(), "frames flow again");
+        // Abandoned (termination) while waiting: no reopen attempt.
+        let mut gone = Flaky {
+            ok_frames: 0,
+            fail_reopens: u32::MAX,
+            reopens: 0,
+        };
+        assert_eq!(reopen_with_backoff(&mut gone, &mut backoff, |_| false), None);
+        assert_eq!(gone.reopens, 0);
+    }
 
     #[test]
     fn pacer_keeps_the_rate() {
