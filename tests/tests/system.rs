@@ -175,6 +175,28 @@ track_timeout_ms = 200
     }
 }
 
+impl Pipeline {
+    /// Ctrl-C equivalent: SIGTERM to the supervisor alone; returns its exit
+    /// status (bounded wait: `None` if it did not exit within 5 s).
+    fn terminate(&mut self) -> Option<std::process::ExitStatus> {
+        // SAFETY: signalling our child.
+        unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
+        let until = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < until {
+            if let Ok(Some(st)) = self.child.try_wait() {
+                return Some(st);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    }
+}
+
+fn alive(pid: u32) -> bool {
+    // SAFETY: signal 0 only checks for existence.
+    unsafe { libc::kill(pid as libc::pid_t, 0) == 0 }
+}
+
 impl Drop for Pipeline {
     fn drop(&mut self) {
         let pgid = self.child.id() as libc::pid_t;
@@ -360,6 +382,18 @@ fn leg_commands_arrive_and_follow_the_pipe() {
     assert!(last.commands_sent > first.commands_sent + 50, "{first:?} → {last:?}");
     let lat_ms = (last.last_command_write_ns - last.last_command_capture_ns) as f64 * 1e-6;
     assert!(lat_ms > 0.0 && lat_ms < 200.0, "capture → serial write {lat_ms} ms");
+    // A clean stop: SIGTERM to the supervisor stops every stage, exit 0.
+    let pids: Vec<u32> = StageId::ALL
+        .iter()
+        .map(|&s| obs.pid_of(s, None, Duration::from_secs(1)))
+        .collect();
+    let mut p = p;
+    let st = p.terminate().expect("supervisor stopped within 5 s");
+    assert!(st.success(), "{st:?}\n{}", p.logs());
+    assert!(
+        pids.iter().all(|&pid| !alive(pid)),
+        "a stage outlived the supervisor: {pids:?}"
+    );
 }
 
 /// Kills `stage` with SIGKILL while motion follows; checks the safe state
