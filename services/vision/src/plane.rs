@@ -16,7 +16,11 @@ pub struct Plane {
 impl Plane {
     /// A `width`×`height` plane filled with zeros.
     pub fn new(width: usize, height: usize) -> Self {
-        Self { width, height, data: vec![0; width * height] }
+        Self {
+            width,
+            height,
+            data: vec![0; width * height],
+        }
     }
 
     /// Wraps row-major pixels; `None` when `data.len() != width * height`.
