@@ -107,6 +107,12 @@ pub struct UpOptions {
     pub config: Option<PathBuf>,
 }
 
+/// iceoryx2 logs only errors (it warns on every start when no iceoryx2
+/// config file exists, which is the normal case off the robot).
+fn quiet_iceoryx2() {
+    set_log_level(LogLevel::Error);
+}
+
 /// One supervised stage.
 struct Supervised {
     stage: StageId,
@@ -220,6 +226,7 @@ fn status_line(stages: &[Supervised]) -> String {
 /// message names the stage, file and key), a binary is missing, the fake
 /// leg controller or the iceoryx2 node cannot be created.
 pub fn up(opts: &UpOptions, out: &mut dyn Write) -> Result<(), String> {
+    quiet_iceoryx2();
     let args = StageArgs {
         config: opts.config.clone(),
         sets: Vec::new(),
@@ -425,6 +432,7 @@ pub struct StageStatus {
 /// Errors: the configuration is invalid, or iceoryx2 cannot list nodes or
 /// open the heartbeat topics.
 pub fn collect_status(config: Option<&Path>, wait: Duration) -> Result<Vec<StageStatus>, String> {
+    quiet_iceoryx2();
     let args = StageArgs {
         config: config.map(Path::to_path_buf),
         sets: Vec::new(),

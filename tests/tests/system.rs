@@ -233,6 +233,7 @@ struct Observer {
 
 impl Observer {
     fn new(prefix: &str) -> Observer {
+        pipetrack_common::iceoryx2::prelude::set_log_level(pipetrack_common::iceoryx2::prelude::LogLevel::Error);
         let (node, _) = open_node(&format!("{prefix}/test"), None).unwrap();
         let commands = Inlet::create(&node, &service_name(prefix, &COMMANDS), &COMMANDS).unwrap();
         let legs = Inlet::create(&node, &service_name(prefix, &LEGS), &LEGS).unwrap();
@@ -577,4 +578,62 @@ fn the_systemd_units_pass_systemd_analyze_verify() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+#[test]
+fn a_stage_reports_ready_and_watchdog_to_systemd_and_stops_on_sigterm() {
+    use std::os::unix::net::UnixDatagram;
+    let dir = std::env::temp_dir().join(format!("pipetrack-system-{}", prefix("notify")));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock_path = dir.join("notify.sock");
+    let _ = std::fs::remove_file(&sock_path);
+    let sock = UnixDatagram::bind(&sock_path).unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, format!("[topics]\nprefix = \"{}\"\n", prefix("notify"))).unwrap();
+    let mut child = Command::new(bin_dir().join("pipetrack-tracker"))
+        .arg("--config")
+        .arg(&cfg)
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "200000")
+        .stdin(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    struct Kill(u32);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            // SAFETY: signalling the test's own child.
+            unsafe { libc::kill(self.0 as libc::pid_t, libc::SIGKILL) };
+        }
+    }
+    let _guard = Kill(child.id());
+    let mut got = Vec::new();
+    let mut buf = [0u8; 512];
+    let t0 = Instant::now();
+    // READY, then watchdog pings (every ≤ 100 ms for a 200 ms watchdog) while idle.
+    while t0.elapsed() < Duration::from_secs(5) && got.iter().filter(|m: &&String| m.contains("WATCHDOG=1")).count() < 3
+    {
+        if let Ok(n) = sock.recv(&mut buf) {
+            got.push(String::from_utf8_lossy(&buf[..n]).to_string());
+        }
+    }
+    assert!(got.first().is_some_and(|m| m.contains("READY=1")), "{got:?}");
+    assert!(got.iter().filter(|m| m.contains("WATCHDOG=1")).count() >= 3, "{got:?}");
+    // SIGTERM: STOPPING=1 and a clean exit.
+    // SAFETY: signalling our child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let until = Instant::now() + Duration::from_secs(3);
+    let mut status = None;
+    while Instant::now() < until && status.is_none() {
+        if let Ok(n) = sock.recv(&mut buf) {
+            got.push(String::from_utf8_lossy(&buf[..n]).to_string());
+        }
+        status = child.try_wait().unwrap();
+    }
+    let status = status.expect("tracker exited after SIGTERM");
+    assert!(status.success(), "{status:?}");
+    assert!(got.iter().any(|m| m.contains("STOPPING=1")), "{got:?}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
