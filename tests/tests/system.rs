@@ -591,24 +591,25 @@ fn a_stage_reports_ready_and_watchdog_to_systemd_and_stops_on_sigterm() {
     sock.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
     let cfg = dir.join("c.toml");
     std::fs::write(&cfg, format!("[topics]\nprefix = \"{}\"\n", prefix("notify"))).unwrap();
-    let mut child = Command::new(bin_dir().join("pipetrack-tracker"))
-        .arg("--config")
-        .arg(&cfg)
-        .env("NOTIFY_SOCKET", &sock_path)
-        .env("WATCHDOG_USEC", "200000")
-        .stdin(Stdio::null())
-        .stderr(Stdio::null())
-        .process_group(0)
-        .spawn()
-        .unwrap();
-    struct Kill(u32);
-    impl Drop for Kill {
+    /// Kills and reaps the child on drop (test failure included).
+    struct Reaped(std::process::Child);
+    impl Drop for Reaped {
         fn drop(&mut self) {
-            // SAFETY: signalling the test's own child.
-            unsafe { libc::kill(self.0 as libc::pid_t, libc::SIGKILL) };
+            let _ = self.0.kill();
+            let _ = self.0.wait();
         }
     }
-    let _guard = Kill(child.id());
+    let mut child = Reaped(
+        Command::new(bin_dir().join("pipetrack-tracker"))
+            .arg("--config")
+            .arg(&cfg)
+            .env("NOTIFY_SOCKET", &sock_path)
+            .env("WATCHDOG_USEC", "200000")
+            .stdin(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let mut got = Vec::new();
     let mut buf = [0u8; 512];
     let t0 = Instant::now();
@@ -623,14 +624,14 @@ fn a_stage_reports_ready_and_watchdog_to_systemd_and_stops_on_sigterm() {
     assert!(got.iter().filter(|m| m.contains("WATCHDOG=1")).count() >= 3, "{got:?}");
     // SIGTERM: STOPPING=1 and a clean exit.
     // SAFETY: signalling our child.
-    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    unsafe { libc::kill(child.0.id() as libc::pid_t, libc::SIGTERM) };
     let until = Instant::now() + Duration::from_secs(3);
     let mut status = None;
     while Instant::now() < until && status.is_none() {
         if let Ok(n) = sock.recv(&mut buf) {
             got.push(String::from_utf8_lossy(&buf[..n]).to_string());
         }
-        status = child.try_wait().unwrap();
+        status = child.0.try_wait().unwrap();
     }
     let status = status.expect("tracker exited after SIGTERM");
     assert!(status.success(), "{status:?}");
