@@ -19,14 +19,14 @@
 //!
 //! Modules: [`scene`] (description and randomisation), `floor` (textures),
 //! `pipe` (pipe, distractor and occluder rendering), [`water`] (optics),
-//! `sensor` (exposure, noise, snow, encoding), [`truth`].
+//! [`sensor`] (exposure, noise, snow, encoding), [`truth`].
 
 mod floor;
 mod math;
 mod pipe;
 mod rng;
 pub mod scene;
-mod sensor;
+pub mod sensor;
 pub mod truth;
 pub mod water;
 

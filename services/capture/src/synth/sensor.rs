@@ -1,5 +1,8 @@
 //! The camera sensor and encoder: auto-exposure, marine snow, signal-
 //! dependent noise, sRGB encoding to bytes, and the JPEG round trip.
+//!
+//! Public so that renderers that ray-cast their own scene (the simulator)
+//! finish their frames with the same sensor model as [`super::render`].
 
 use image::codecs::jpeg::{JpegDecoder, JpegEncoder};
 use image::{ExtendedColorType, ImageDecoder};
@@ -16,7 +19,7 @@ const LUT_N: usize = 4097;
 /// The linear → sRGB byte table, indexed by `√v · 4096` rounded; 65536 long so
 /// that any u16 index is in range (entries above 4096 repeat 255).
 #[derive(Clone, Debug)]
-pub(crate) struct SrgbLut(Box<[u8; 65536]>);
+pub struct SrgbLut(Box<[u8; 65536]>);
 
 impl SrgbLut {
     /// Builds the table with the sRGB transfer function (linear segment below
@@ -36,8 +39,14 @@ impl SrgbLut {
     }
 }
 
+impl Default for SrgbLut {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Mean Rec. 709 luminance of a linear image (accumulated in f64 per row).
-pub(crate) fn mean_luma(img: &LinearRgb) -> f64 {
+pub fn mean_luma(img: &LinearRgb) -> f64 {
     let w = img.width;
     let mut total = 0.0f64;
     for ((r, g), b) in img.planes[0]
@@ -58,7 +67,7 @@ pub(crate) fn mean_luma(img: &LinearRgb) -> f64 {
 /// are clamped to [0, 1] and looked up at `√v · 4096` rounded to nearest
 /// (ties to even; computed per row into `idx` by a vectorisable pass, then
 /// gathered and interleaved).
-pub(crate) fn encode_srgb(img: &LinearRgb, gain: f32, lut: &SrgbLut, idx: &mut Vec<u16>, out: &mut FrameBuf) {
+pub fn encode_srgb(img: &LinearRgb, gain: f32, lut: &SrgbLut, idx: &mut Vec<u16>, out: &mut FrameBuf) {
     let w = img.width;
     let lut: &[u8; 65536] = &lut.0;
     let scale = (LUT_N - 1) as f32;
@@ -86,7 +95,7 @@ pub(crate) fn encode_srgb(img: &LinearRgb, gain: f32, lut: &SrgbLut, idx: &mut V
 /// `brightness · clamp(d/2 + 0.5 − dist, 0, 1)`; an out-of-focus one (with
 /// probability `blurred_fraction`) a Gaussian of σ = 0.6·d + 0.8 and half the
 /// peak. The speck colour is 75 % white and 25 % the veiling light's hue.
-pub(crate) fn add_snow(snow: &Snow, seed: u64, veil: Rgb, img: &mut LinearRgb) {
+pub fn add_snow(snow: &Snow, seed: u64, veil: Rgb, img: &mut LinearRgb) {
     let (w, h) = (img.width, img.height);
     let mut rng = Rng::new(seed ^ 0x51_0A_51_0A);
     let vmax = veil[0].max(veil[1]).max(veil[2]).max(1e-3);
@@ -132,7 +141,7 @@ pub(crate) fn add_snow(snow: &Snow, seed: u64, veil: Rgb, img: &mut LinearRgb) {
 /// Adds sensor noise: to each linear value v (clamped at 0 for the variance)
 /// a near-Gaussian sample (`rng::hash_gauss`, from a hash of the seed,
 /// channel, row and column) times `√(read² + shot·v)`.
-pub(crate) fn add_noise(read: f32, shot: f32, seed: u64, img: &mut LinearRgb) {
+pub fn add_noise(read: f32, shot: f32, seed: u64, img: &mut LinearRgb) {
     let w = img.width;
     let r2 = read * read;
     for (c, p) in img.planes.iter_mut().enumerate() {

@@ -1,0 +1,460 @@
+//! The closed loop in one process: world → rendered frame → detector →
+//! tracker → controller → leg setpoints → (actuator delay) → robot dynamics,
+//! in lockstep, with the figures of a run ([`RunReport`]).
+//!
+//! # One frame (k = 0, 1, …; t = k / fps)
+//! 1. The robot's dynamics are integrated up to t under the current.
+//! 2. If the robot's centre is within [`COMPLETE_RADIUS_M`] of the pipe's far
+//!    end the run has completed and stops; if t exceeds the duration it stops.
+//! 3. The camera renders frame k at the robot's pose; the detector runs on it
+//!    with the tracker's last search hint; the tracker updates; the controller
+//!    steps. The command's setpoints are issued to the robot at
+//!    t + `processing_latency_s` (the stages' own latency) and act after the
+//!    robot's actuator delay.
+//!
+//! # Figures
+//! Truth per frame: the pipe point nearest the robot's centre
+//! ([`PipePath::nearest`](crate::world::PipePath::nearest)) gives the
+//! cross-track error (its distance, signed + when the pipe lies to the
+//! robot's right) and the ideal heading (the pipe's direction there); the
+//! heading error is the ideal heading minus the robot's, wrapped to ±180°.
+//! *Acquisition* is the first frame on which the controller is in Follow.
+//! The **end zone** is the last stretch of pipe, within the camera's
+//! look-ahead (the distance from the robot's centre to the floor point at
+//! the image centre) plus 0.3 m of the far end, where the pipe leaves the
+//! view because it ends.
+//! - `cross_track_rms_m`, `cross_track_max_m` (of |error|), `heading_rms_deg`:
+//!   over the frames from acquisition on (every frame if never acquired).
+//! - `tracking_fraction`: frames whose track status is Tracking / all frames.
+//! - `distance_along_pipe_m`: arc length of the nearest point at the end
+//!   minus at the start.
+//! - `completed`: the robot reached the far end (within 0.3 m) before the
+//!   duration ran out.
+//! - `lost_events`: transitions of the track from confirmed (Tracking or
+//!   Coasting) to Lost, except those that start in the end zone.
+//!   `reacquire_s_max`: the longest time from such a loss to the next
+//!   Tracking frame (0 if none); `losses_not_reacquired`: losses still
+//!   open at the end.
+//! - `longest_untracked_s`: after acquisition and outside the end zone, the
+//!   longest stretch of frames whose track status is not Tracking.
+//! - `detection_hit_rate`: of the frames whose truth says the pipe is
+//!   visible on the middle row, the fraction where the detector found a pipe
+//!   within [`HIT_ANGLE_DEG`] and [`HIT_OFFSET_PX`] of the true axis (1 if
+//!   there was no such frame).
+
+use std::time::Instant;
+
+use pipetrack_common::config::InvalidConfig;
+use pipetrack_common::geometry::angle_diff_deg;
+use pipetrack_common::{MotionMode, SearchHint, TrackStatus};
+use pipetrack_motion::{Controller, MotionConfig};
+use pipetrack_tracker::{Tracker, TrackerConfig};
+use pipetrack_vision::{PipeDetector, VisionParams};
+use serde::Serialize;
+
+use crate::camera::SimCamera;
+use crate::robot::{Robot, RobotState};
+use crate::scenario::{Scenario, WorldKind};
+use crate::world::World;
+
+/// The far end counts as reached within this distance of the robot's centre, metres.
+pub const COMPLETE_RADIUS_M: f64 = 0.3;
+/// A detection agrees with the truth within this many degrees of axis angle…
+pub const HIT_ANGLE_DEG: f64 = 5.0;
+/// …and this many pixels of offset.
+pub const HIT_OFFSET_PX: f64 = 20.0;
+
+/// How to run a scenario in process.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Overrides the scenario's `duration_s`.
+    pub duration_s: Option<f64>,
+    /// The controller's settings; `None`: [`MotionConfig::default`] with
+    /// `follow_surge_mps` = the scenario's `robot.speed_m_s` and the mixer's
+    /// leg geometry = the scenario's `physics.legs`.
+    pub motion: Option<MotionConfig>,
+    /// The tracker's settings.
+    pub tracker: TrackerConfig,
+    /// The detector's settings.
+    pub vision: VisionParams,
+    /// Time from a frame's capture to its command leaving the motion stage,
+    /// seconds. Default 0.01 (the stages' measured per-frame work is a few
+    /// milliseconds; rounded up for the transport).
+    pub processing_latency_s: f64,
+    /// Keep the per-frame [`TraceSample`]s (for plots). Default true.
+    pub keep_trace: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            duration_s: None,
+            motion: None,
+            tracker: TrackerConfig::default(),
+            vision: VisionParams::default(),
+            processing_latency_s: 0.01,
+            keep_trace: true,
+        }
+    }
+}
+
+/// One frame of a run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TraceSample {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// Robot position, world frame, metres.
+    pub x_m: f64,
+    /// Robot position, metres.
+    pub y_m: f64,
+    /// Robot heading, degrees (unwrapped).
+    pub heading_deg: f64,
+    /// Ideal heading (the pipe's direction at the nearest point), degrees,
+    /// unwrapped to lie within ±180° of `heading_deg`.
+    pub ideal_heading_deg: f64,
+    /// Signed cross-track error, metres (+ pipe to the right).
+    pub cross_track_m: f64,
+    /// The controller's mode.
+    pub mode: &'static str,
+    /// The tracker's status.
+    pub status: &'static str,
+    /// The detector found a pipe.
+    pub found: bool,
+    /// The truth says the pipe is visible on the middle row.
+    pub truth_visible: bool,
+    /// True axis angle / offset (0 when not visible).
+    pub truth_angle_deg: f64,
+    /// True axis offset, pixels.
+    pub truth_offset_px: f64,
+    /// Detected axis angle / offset (0 when not found).
+    pub det_angle_deg: f64,
+    /// Detected offset, pixels.
+    pub det_offset_px: f64,
+    /// Turbidity at the robot.
+    pub turbidity: f64,
+}
+
+/// The figures of a run (module docs); serialises to one JSON object
+/// (without the trace).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Reached the far end before the duration ran out.
+    pub completed: bool,
+    /// RMS cross-track error from acquisition on, metres.
+    pub cross_track_rms_m: f64,
+    /// Largest |cross-track error| from acquisition on, metres.
+    pub cross_track_max_m: f64,
+    /// RMS heading error from acquisition on, degrees.
+    pub heading_rms_deg: f64,
+    /// Fraction of frames with the track status Tracking.
+    pub tracking_fraction: f64,
+    /// Progress along the pipe, metres.
+    pub distance_along_pipe_m: f64,
+    /// Losses of a confirmed track (outside the end zone).
+    pub lost_events: u32,
+    /// Longest time from a loss to the next Tracking frame, seconds.
+    pub reacquire_s_max: f64,
+    /// Losses not reacquired by the end.
+    pub losses_not_reacquired: u32,
+    /// Longest stretch without Tracking after acquisition (outside the end zone), seconds.
+    pub longest_untracked_s: f64,
+    /// Fraction of frames with the pipe visible in which the detector found it where it is.
+    pub detection_hit_rate: f64,
+    /// Time of acquisition, seconds (None if never).
+    pub acquired_at_s: Option<f64>,
+    /// Frames processed.
+    pub frames: u64,
+    /// Simulated time at the end, seconds.
+    pub sim_time_s: f64,
+    /// Wall-clock time of the run, seconds.
+    pub wall_time_s: f64,
+    /// Per-frame samples (empty unless `keep_trace`).
+    #[serde(skip)]
+    pub trace: Vec<TraceSample>,
+}
+
+impl RunReport {
+    /// The report as one JSON object (every field but the trace).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a report always serialises")
+    }
+}
+
+/// Why a run could not start.
+#[derive(Debug)]
+pub struct RunError(pub InvalidConfig);
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot run the scenario: {}", self.0)
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<InvalidConfig> for RunError {
+    fn from(e: InvalidConfig) -> Self {
+        RunError(e)
+    }
+}
+
+fn wrap_deg(a: f64) -> f64 {
+    let w = (a + 180.0).rem_euclid(360.0) - 180.0;
+    if w <= -180.0 {
+        w + 360.0
+    } else {
+        w
+    }
+}
+
+/// The controller settings [`RunOptions::motion`] = `None` stands for.
+pub fn default_motion(sc: &Scenario) -> MotionConfig {
+    MotionConfig {
+        follow_surge_mps: sc.robot.speed_m_s,
+        mixer: sc.physics.legs.clone(),
+        ..MotionConfig::default()
+    }
+}
+
+/// The robot's starting state for a scenario (at rest).
+pub fn start_state(sc: &Scenario) -> RobotState {
+    RobotState {
+        x: sc.robot.start[0],
+        y: sc.robot.start[1],
+        heading_rad: sc.robot.start[2].to_radians(),
+        ..RobotState::default()
+    }
+}
+
+/// The pool's walls for a scenario ([x0, y0, x1, y1]), `None` on a seabed.
+pub fn walls(sc: &Scenario) -> Option<[f64; 4]> {
+    (sc.world.kind == WorldKind::Pool).then_some([0.0, 0.0, sc.world.size_m[0], sc.world.size_m[1]])
+}
+
+/// Runs `sc` in one process (module docs for the loop and the figures).
+///
+/// Deterministic: the same scenario and options give the same report
+/// (except `wall_time_s`).
+///
+/// Errors: an invalid controller, tracker, camera or physics setting.
+pub fn run_inprocess(sc: &Scenario, opts: &RunOptions) -> Result<RunReport, RunError> {
+    let started = Instant::now();
+    let world = World::from_scenario(sc);
+    let model = sc.camera_model();
+    let mut camera = SimCamera::new(&world, model)?;
+    let mut robot = Robot::new(sc.physics.clone(), start_state(sc), walls(sc))?;
+    let mut detector = PipeDetector::new(&opts.vision);
+    let mut tracker = Tracker::new(opts.tracker.clone())?;
+    let mut ctl = Controller::new(opts.motion.clone().unwrap_or_else(|| default_motion(sc)), model)?;
+    let duration = opts.duration_s.unwrap_or(sc.duration_s);
+    let dt = 1.0 / sc.fps;
+    let pipe = &world.pipe;
+    let end = pipe.end();
+    let length = pipe.length();
+    let lookahead = model.x_forward_m + model.height_m / model.pitch_deg.to_radians().tan();
+    let end_zone_from = length - lookahead - COMPLETE_RADIUS_M;
+
+    let s_start = pipe.nearest([robot.state().x, robot.state().y]).map_or(0.0, |n| n.s);
+    let mut hint: Option<SearchHint> = None;
+    let mut trace = Vec::new();
+    let (mut frames, mut tracking_frames) = (0u64, 0u64);
+    let (mut sum_ct2, mut sum_h2, mut n_err, mut ct_max) = (0.0, 0.0, 0u64, 0.0f64);
+    let (mut all_ct2, mut all_h2, mut all_ct_max) = (0.0, 0.0, 0.0f64);
+    let mut acquired_at: Option<f64> = None;
+    let mut prev_status = TrackStatus::Lost;
+    let (mut lost_events, mut reacq_max, mut open_loss) = (0u32, 0.0f64, None::<f64>);
+    let (mut untracked_since, mut longest_untracked) = (None::<f64>, 0.0f64);
+    let (mut visible_frames, mut hits) = (0u64, 0u64);
+    let mut completed = false;
+    let mut t = 0.0;
+    let mut s_now = s_start;
+    for k in 0u64.. {
+        t = k as f64 * dt;
+        if t > duration + 1e-9 {
+            t = duration;
+            break;
+        }
+        robot.advance_to(t, world.current_m_s);
+        let pose = *robot.state();
+        let near = pipe.nearest([pose.x, pose.y]);
+        if let Some(n) = near {
+            s_now = n.s;
+        }
+        if (pose.x - end[0]).hypot(pose.y - end[1]) <= COMPLETE_RADIUS_M {
+            completed = true;
+            break;
+        }
+        camera.render(&world, &pose, t, k);
+        let truth = *camera.truth();
+        let det = detector.detect(&camera.frame().view(), hint.as_ref());
+        let track = tracker.update(&det);
+        hint = track.hint.valid.then_some(track.hint);
+        let cmd = ctl.step(&track);
+        robot.command(cmd.legs, t + opts.processing_latency_s);
+        frames += 1;
+
+        // Truth errors.
+        let (sn, cs) = pose.heading_rad.sin_cos();
+        let (ct, ideal_deg) = match near {
+            Some(n) => {
+                let by = -sn * (n.point[0] - pose.x) + cs * (n.point[1] - pose.y);
+                (
+                    if by < 0.0 { -n.distance } else { n.distance },
+                    n.heading_rad.to_degrees(),
+                )
+            }
+            None => (0.0, pose.heading_rad.to_degrees()),
+        };
+        let heading_deg = pose.heading_rad.to_degrees();
+        let herr = wrap_deg(ideal_deg - heading_deg);
+        if acquired_at.is_none() && cmd.mode == MotionMode::Follow {
+            acquired_at = Some(t);
+        }
+        all_ct2 += ct * ct;
+        all_h2 += herr * herr;
+        all_ct_max = all_ct_max.max(ct.abs());
+        if acquired_at.is_some() {
+            sum_ct2 += ct * ct;
+            sum_h2 += herr * herr;
+            ct_max = ct_max.max(ct.abs());
+            n_err += 1;
+        }
+        let in_end_zone = s_now >= end_zone_from;
+        // Track status bookkeeping.
+        if track.status == TrackStatus::Tracking {
+            tracking_frames += 1;
+            if let Some(t0) = open_loss.take() {
+                reacq_max = reacq_max.max(t - t0);
+            }
+        }
+        if prev_status.has_estimate() && track.status == TrackStatus::Lost && !in_end_zone {
+            lost_events += 1;
+            open_loss = Some(t);
+        }
+        prev_status = track.status;
+        if acquired_at.is_some() && !in_end_zone && track.status != TrackStatus::Tracking {
+            let t0 = *untracked_since.get_or_insert(t);
+            longest_untracked = longest_untracked.max(t - t0 + dt);
+        } else {
+            untracked_since = None;
+        }
+        if truth.visible {
+            visible_frames += 1;
+            let hit = det.found
+                && angle_diff_deg(det.angle_deg as f64, truth.angle_deg).abs() <= HIT_ANGLE_DEG
+                && (det.offset_px as f64 - truth.offset_px).abs() <= HIT_OFFSET_PX;
+            hits += hit as u64;
+        }
+        if opts.keep_trace {
+            trace.push(TraceSample {
+                t_s: t,
+                x_m: pose.x,
+                y_m: pose.y,
+                heading_deg,
+                ideal_heading_deg: heading_deg + herr,
+                cross_track_m: ct,
+                mode: cmd.mode.name(),
+                status: track.status.name(),
+                found: det.found,
+                truth_visible: truth.visible,
+                truth_angle_deg: truth.angle_deg,
+                truth_offset_px: truth.offset_px,
+                det_angle_deg: if det.found { det.angle_deg as f64 } else { 0.0 },
+                det_offset_px: if det.found { det.offset_px as f64 } else { 0.0 },
+                turbidity: truth.turbidity,
+            });
+        }
+    }
+    let (rms_ct, rms_h, max_ct) = if n_err > 0 {
+        ((sum_ct2 / n_err as f64).sqrt(), (sum_h2 / n_err as f64).sqrt(), ct_max)
+    } else if frames > 0 {
+        (
+            (all_ct2 / frames as f64).sqrt(),
+            (all_h2 / frames as f64).sqrt(),
+            all_ct_max,
+        )
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    Ok(RunReport {
+        scenario: sc.name.clone(),
+        completed,
+        cross_track_rms_m: rms_ct,
+        cross_track_max_m: max_ct,
+        heading_rms_deg: rms_h,
+        tracking_fraction: if frames > 0 {
+            tracking_frames as f64 / frames as f64
+        } else {
+            0.0
+        },
+        distance_along_pipe_m: s_now - s_start,
+        lost_events,
+        reacquire_s_max: reacq_max,
+        losses_not_reacquired: open_loss.is_some() as u32,
+        longest_untracked_s: longest_untracked,
+        detection_hit_rate: if visible_frames > 0 {
+            hits as f64 / visible_frames as f64
+        } else {
+            1.0
+        },
+        acquired_at_s: acquired_at,
+        frames,
+        sim_time_s: t,
+        wall_time_s: started.elapsed().as_secs_f64(),
+        trace,
+    })
+}
+
+/// A fixed-width text table of reports, one row per report, with a header:
+/// scenario, completed (yes/no), cross-track RMS and max (cm, 1 decimal),
+/// heading RMS (°, 1 decimal), tracking (%, 0 decimals), distance along the
+/// pipe (m, 2 decimals), lost events, longest reacquisition (s, 1 decimal),
+/// losses not reacquired, longest untracked stretch (s, 1 decimal),
+/// detection hit rate (%, 0 decimals), simulated and wall-clock time (s,
+/// 1 decimal). Every line ends with a newline.
+pub fn format_table(reports: &[RunReport]) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "{:<18} {:>4} {:>7} {:>7} {:>7} {:>6} {:>7} {:>5} {:>7} {:>5} {:>7} {:>6} {:>7} {:>7}\n",
+        "scenario",
+        "done",
+        "xt_rms",
+        "xt_max",
+        "hdg_rms",
+        "track",
+        "dist",
+        "lost",
+        "reacq",
+        "open",
+        "untrk",
+        "det",
+        "sim",
+        "wall"
+    ));
+    s.push_str(&format!(
+        "{:<18} {:>4} {:>7} {:>7} {:>7} {:>6} {:>7} {:>5} {:>7} {:>5} {:>7} {:>6} {:>7} {:>7}\n",
+        "", "", "cm", "cm", "deg", "%", "m", "", "s", "", "s", "%", "s", "s"
+    ));
+    for r in reports {
+        s.push_str(&format!(
+            "{:<18} {:>4} {:>7.1} {:>7.1} {:>7.1} {:>6.0} {:>7.2} {:>5} {:>7.1} {:>5} {:>7.1} {:>6.0} {:>7.1} {:>7.1}\n",
+            r.scenario,
+            if r.completed { "yes" } else { "no" },
+            100.0 * r.cross_track_rms_m,
+            100.0 * r.cross_track_max_m,
+            r.heading_rms_deg,
+            100.0 * r.tracking_fraction,
+            r.distance_along_pipe_m,
+            r.lost_events,
+            r.reacquire_s_max,
+            r.losses_not_reacquired,
+            r.longest_untracked_s,
+            100.0 * r.detection_hit_rate,
+            r.sim_time_s,
+            r.wall_time_s,
+        ));
+    }
+    s
+}
