@@ -382,8 +382,9 @@ impl Heartbeat {
 }
 
 /// What the motion stage knows about the legs: the controller's last status
-/// reply, the link, and the safe state. Published on every status reply, on
-/// every change of the safe state, and at least every heartbeat interval.
+/// reply, the link, and the safe state. Published after every command
+/// written to the port, on every status reply, on every change of the safe
+/// state, and at least every heartbeat interval.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 #[type_name("pipetrack.LegStatus.v1")]

@@ -13,11 +13,15 @@
 //!   and returns.
 //! - [`status`] (`pipetrack status [--config FILE]`): which stages are live
 //!   or dead (iceoryx2's node list and the heartbeats) and the topic rates.
+//! - [`bench::bench_e2e`] (`pipetrack-supervisor bench-e2e`): capture →
+//!   serial-write latency, drops, per-stage CPU and memory, frame-hop latency.
 //!
 //! Children get `PR_SET_PDEATHSIG = SIGTERM`, so they stop when the
 //! supervisor dies, even by SIGKILL. A stage killed with SIGKILL leaves its
 //! iceoryx2 ports behind; the restarted stage removes them at start
 //! ([`pipetrack_common::ipc::open_node`]), so no manual clean-up is needed.
+
+pub mod bench;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

@@ -38,6 +38,7 @@ pub struct SyntheticSource {
     pacer: Pacer,
     seq: u64,
     held: Option<FrameMeta>,
+    render_ns: u64,
 }
 
 impl SyntheticSource {
@@ -56,6 +57,7 @@ impl SyntheticSource {
             pacer: Pacer::new(fps),
             seq: 0,
             held: None,
+            render_ns: 0,
         }
     }
 
@@ -82,8 +84,11 @@ impl FrameSource for SyntheticSource {
         if !self.pacer.wait(timeout) {
             return Ok(None);
         }
-        let t = pipetrack_common::ipc::monotonic_ns();
-        let (angle, offset) = pipe_at(&self.cfg, t as f64 * 1e-9);
+        // A camera delivers a frame when it is complete: the frame is
+        // stamped when rendering ends, and the pipe is placed where it is at
+        // that time, predicted from the previous frame's render time.
+        let start = pipetrack_common::ipc::monotonic_ns();
+        let (angle, offset) = pipe_at(&self.cfg, (start + self.render_ns) as f64 * 1e-9);
         let (cx, cy) = pipetrack_common::geometry::image_centre(self.cfg.width as usize, self.cfg.height as usize);
         if let Some(p) = self.spec.pipe.as_mut() {
             p.anchor = [cx + offset, cy];
@@ -91,6 +96,8 @@ impl FrameSource for SyntheticSource {
         }
         self.spec.sensor.seed = self.cfg.seed ^ self.seq.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         render(&self.spec, &mut self.out);
+        let t = pipetrack_common::ipc::monotonic_ns();
+        self.render_ns = t - start;
         let meta = FrameMeta {
             seq: self.seq + self.pacer.skipped(),
             timestamp_ns: t,
@@ -153,8 +160,10 @@ mod tests {
         let (angle, offset) = pipe_at(&cfg, meta.timestamp_ns as f64 * 1e-9);
         let t = src.last().truth.clone();
         assert!(t.pipe_present);
+        // The first frame has no render time to predict from: the pipe is
+        // where it was when rendering began, ≤ 1 px away at this sway speed.
         assert!((t.angle_deg - angle).abs() < 0.5, "{t:?} vs {angle}");
-        assert!((t.offset_px - offset).abs() < 1.0, "{t:?} vs {offset}");
+        assert!((t.offset_px - offset).abs() < 1.5, "{t:?} vs {offset}");
         let mut buf = vec![0u8; meta.min_len()];
         src.write_into(&mut buf).unwrap();
         assert_eq!(buf, src.last().frame.data);

@@ -7,7 +7,8 @@
 //! Each fresh track state (its frame captured within `track_timeout_ms`)
 //! is stepped through the controller and sent on the link; the command is
 //! published on `commands`. The link's state (connection, the controller's
-//! status, fail-safe and why) is published on `legs` whenever it changes,
+//! status, fail-safe and why, the last command written and when) is
+//! published on `legs` after every command written, whenever it changes,
 //! on every status reply, and every heartbeat interval.
 //!
 //! Configuration: `[motion]` (the controller; its `link` table is the
@@ -196,6 +197,12 @@ fn run(args: &StageArgs) -> Result<(), String> {
                     status.last_command_seq = cmd.seq;
                     status.last_command_capture_ns = cmd.timestamp_ns;
                     status.last_command_write_ns = monotonic_ns();
+                    // Every written command is visible on `legs` (the
+                    // end-to-end latency: capture → serial write).
+                    status = leg_status(&link, reason, &status);
+                    if let Err(err) = legs_out.send(&status) {
+                        warn!("{err}");
+                    }
                 }
                 match cmd_out.send(&cmd) {
                     Ok(_) => beat.published(cmd.seq),
