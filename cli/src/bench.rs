@@ -40,6 +40,24 @@ enum BenchWhat {
     /// Otsu vs maximum entropy: threshold, IoU with the true pipe mask, time and the paper chain's
     /// hit rate with each, per frame and in total.
     Thresholds(bench_quality::ThresholdsArgs),
+    /// End-to-end latency from a frame's capture time to its leg command on
+    /// the serial port, with the four stages running as processes (fake
+    /// camera at 30 fps, fake legs), each stage's CPU and memory, and the
+    /// frame hop's latency from 0.3 to 8 MP.
+    E2e {
+        /// Measurement window, seconds.
+        #[arg(long, default_value_t = 60.0)]
+        duration: f64,
+        /// Config file (default: the built-in defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print one JSON object (p50_ms, p90_ms, p99_ms, max_ms, frames, dropped, stages, …).
+        #[arg(long)]
+        json: bool,
+        /// Skip the frame-hop measurement.
+        #[arg(long)]
+        no_hop: bool,
+    },
 }
 
 /// The yardstick's stage names, in chain order, and ours for the same step.
@@ -68,6 +86,28 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
         BenchWhat::Detect { frames, repeat, json } => bench_detect(*frames, *repeat, *json),
         BenchWhat::Filters(a) => bench_quality::run_filters(a),
         BenchWhat::Thresholds(a) => bench_quality::run_thresholds(a),
+        BenchWhat::E2e {
+            duration,
+            config,
+            json,
+            no_hop,
+        } => {
+            if !duration.is_finite() || *duration <= 0.0 {
+                return Err(format!("--duration must be positive, not {duration}"));
+            }
+            let opts = pipetrack_supervisor::bench::E2eOptions {
+                config: config.clone(),
+                duration: std::time::Duration::from_secs_f64(*duration),
+                frame_hop: !no_hop,
+            };
+            let report = pipetrack_supervisor::bench::bench_e2e(&opts)?;
+            if *json {
+                println!("{}", pipetrack_supervisor::bench::to_json(&report));
+            } else {
+                println!("{report:#?}");
+            }
+            Ok(())
+        }
     }
 }
 
