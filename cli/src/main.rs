@@ -9,6 +9,7 @@
 mod bench;
 mod detect;
 mod eval;
+mod fake_legs;
 mod overlay;
 mod synth;
 mod track;
@@ -59,6 +60,9 @@ enum Command {
     Synth(synth::SynthArgs),
     /// Speed of the detectors and kernels beside the OpenCV yardstick, same frames, one thread.
     Bench(bench::BenchArgs),
+    /// The fake leg controller on a new pseudo-terminal: prints the port's
+    /// path, answers status, logs what it is told, until Ctrl-C or SIGTERM.
+    FakeLegs(fake_legs::FakeLegsArgs),
     /// Run the four stages as supervised processes (restart on failure) until Ctrl-C.
     Up(up::UpArgs),
     /// Live and dead stages and their topic rates (non-zero exit when one is not live).
@@ -125,6 +129,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval::run(&args),
         Command::Synth(args) => synth::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::FakeLegs(args) => fake_legs::run(&args),
         Command::Up(args) => up::up(&args),
         Command::Status(args) => up::status(&args),
     };
