@@ -1,10 +1,15 @@
 //! Runs scenarios in one process (`run_inprocess`) and prints the table, and
 //! optionally the JSON lines and the plots.
 //!
-//! `cargo run -p pipetrack-sim --release --example closed_loop -- [SCENARIO.toml ...] [--json] [--out DIR] [--duration S]`
+//! `cargo run -p pipetrack-sim --release --example closed_loop -- [SCENARIO.toml ...] [--json] [--out DIR] [--duration S] [--motion FILE]`
+//!
+//! `--motion FILE`: the controller's settings from the `[motion]` section of
+//! FILE (instead of the scenario's defaults; note `follow_surge_mps` then comes
+//! from FILE too).
 //!
 //! With no scenario file it runs the built-in default. Plots go to
-//! `DIR/<name>-top.png` and `DIR/<name>-heading.png`.
+//! `DIR/<name>-top.png` and `DIR/<name>-heading.png`, the per-frame trace to
+//! `DIR/<name>-trace.jsonl`.
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +23,15 @@ fn main() {
             "--json" => json = true,
             "--out" => out = args.next().map(PathBuf::from),
             "--duration" => opts.duration_s = args.next().and_then(|s| s.parse().ok()),
+            "--motion" => {
+                let text = std::fs::read_to_string(args.next().expect("--motion FILE")).expect("read --motion file");
+                let m: pipetrack_motion::MotionConfig =
+                    pipetrack_common::config::section_from_str(&text, "motion", "--motion").unwrap_or_else(|e| {
+                        eprintln!("{e}");
+                        std::process::exit(2)
+                    });
+                opts.motion = Some(m);
+            }
             _ => files.push(a),
         }
     }
@@ -59,6 +73,12 @@ fn main() {
                 &dir.join(format!("{}-heading.png", sc.name)),
             )
             .expect("heading plot");
+            let lines: Vec<String> = r
+                .trace
+                .iter()
+                .map(|t| serde_json::to_string(t).expect("json"))
+                .collect();
+            std::fs::write(dir.join(format!("{}-trace.jsonl", sc.name)), lines.join("\n") + "\n").expect("trace");
         }
         reports.push(r);
     }

@@ -28,7 +28,8 @@
 //!    plane across the axis through Q, the ray passes the axis at
 //!    ρ = |QN|·h / √(D_n² + h²) (D_n the ray's horizontal run along QN per
 //!    its drop h): the ray hits the pipe iff ρ < a, and the entry point
-//!    gives the surface normal. Shading: ambient 0.35 plus Lambert
+//!    gives the surface normal. Shading: ambient (pool 0.5: skylight and
+//!    the walls' reflections; seabed 0.35) plus Lambert for the rest
 //!    (pool: sunlight from above, slightly from +x, +y; seabed: the robot's
 //!    lamp, i.e. the view direction) plus a weak specular highlight
 //!    ((N·H)¹⁶ × 0.12). Coverage is anti-aliased over one pixel:
@@ -132,6 +133,7 @@ pub struct SimCamera {
     range: Vec<f32>,
     wx: Vec<f32>,
     wy: Vec<f32>,
+    mask: Vec<u8>,
     water: WaterScratch,
     lut: SrgbLut,
     idx: Vec<u16>,
@@ -217,6 +219,7 @@ impl SimCamera {
             range: vec![0.0; n],
             wx: vec![0.0; n],
             wy: vec![0.0; n],
+            mask: vec![0; n],
             water: WaterScratch::default(),
             lut: SrgbLut::new(),
             idx: Vec::new(),
@@ -243,6 +246,12 @@ impl SimCamera {
         &self.truth
     }
 
+    /// The visible-pipe mask of the last rendered frame: 1 where the pipe's
+    /// coverage after burial exceeds ½, else 0; row-major W×H.
+    pub fn pipe_mask(&self) -> &[u8] {
+        &self.mask
+    }
+
     /// Forgets the auto-exposure state (the next frame exposes from scratch).
     pub fn reset_exposure(&mut self) {
         self.gain = None;
@@ -257,6 +266,7 @@ impl SimCamera {
     pub fn render(&mut self, world: &World, pose: &RobotState, time_s: f64, frame_no: u64) -> &FrameBuf {
         let turb = world.turbidity_at([pose.x, pose.y]);
         self.floor_pass(world, pose);
+        self.mask.fill(0);
         let pipe_pixels = self.pipe_pass(world, pose);
         let spec = world.water_spec(turb, time_s);
         apply_water(&spec, &mut self.lin, &self.range, &mut self.water);
@@ -428,6 +438,7 @@ impl SimCamera {
         let ramp = 0.5 * BURIAL_RAMP_M as f32;
         let albedo = world.pipe_albedo;
         let pool = world.kind == WorldKind::Pool;
+        let amb = if pool { 0.5f32 } else { 0.35 };
         // Sunlight for the pool (x, y, up), normalised.
         let (lx, ly, lu) = {
             let (x, y, u) = (0.3f32, 0.2f32, 1.0f32);
@@ -492,6 +503,7 @@ impl SimCamera {
                 let [lr, lg, lb] = &mut self.lin.planes;
                 let (pr, pg, pb) = (&mut lr[rs.clone()], &mut lg[rs.clone()], &mut lb[rs.clone()]);
                 let rr = &mut self.range[rs.clone()];
+                let mrow = &mut self.mask[rs.clone()];
                 for i in 0..n {
                     let dist = best[i].sqrt().max(1e-6);
                     let (nx, ny) = (bdx[i] / dist, bdy[i] / dist);
@@ -518,7 +530,7 @@ impl SimCamera {
                     sp *= sp;
                     sp *= sp;
                     sp *= sp;
-                    let shade = 0.35 + 0.65 * lam;
+                    let shade = amb + (1.0 - amb) * lam;
                     let mut bur = 0.0f32;
                     for b in &buried {
                         let v =
@@ -537,7 +549,9 @@ impl SimCamera {
                     pg[i] = pg[i] * ao * (1.0 - alpha) + (albedo[1] * shade + spec) * alpha;
                     pb[i] = pb[i] * ao * (1.0 - alpha) + (albedo[2] * shade + spec) * alpha;
                     rr[i] += (rq - rr[i]) * alpha;
-                    count += (alpha > 0.5) as u32;
+                    let inside = alpha > 0.5;
+                    mrow[i] = inside as u8;
+                    count += inside as u32;
                 }
             }
         }

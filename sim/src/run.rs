@@ -47,7 +47,7 @@ use std::time::Instant;
 use pipetrack_common::config::InvalidConfig;
 use pipetrack_common::geometry::angle_diff_deg;
 use pipetrack_common::{MotionMode, SearchHint, TrackStatus};
-use pipetrack_motion::{Controller, MotionConfig};
+use pipetrack_motion::{Controller, MotionConfig, PidConfig};
 use pipetrack_tracker::{Tracker, TrackerConfig};
 use pipetrack_vision::{PipeDetector, VisionParams};
 use serde::Serialize;
@@ -69,9 +69,7 @@ pub const HIT_OFFSET_PX: f64 = 20.0;
 pub struct RunOptions {
     /// Overrides the scenario's `duration_s`.
     pub duration_s: Option<f64>,
-    /// The controller's settings; `None`: [`MotionConfig::default`] with
-    /// `follow_surge_mps` = the scenario's `robot.speed_m_s` and the mixer's
-    /// leg geometry = the scenario's `physics.legs`.
+    /// The controller's settings; `None`: [`default_motion`] for the scenario.
     pub motion: Option<MotionConfig>,
     /// The tracker's settings.
     pub tracker: TrackerConfig,
@@ -209,12 +207,43 @@ fn wrap_deg(a: f64) -> f64 {
     }
 }
 
-/// The controller settings [`RunOptions::motion`] = `None` stands for.
+/// The controller settings [`RunOptions::motion`] = `None` stands for: the
+/// motion stage's defaults with the follow speed set to the scenario's
+/// `robot.speed_m_s`, the mixer's leg geometry set to the scenario's
+/// `physics.legs`, and two derivative gains raised for the simulated robot:
+///
+/// - `heading_pid`: kp 0.5, kd 0.8 (defaults 1.2, 0.05). The water damps the
+///   sphere's yaw far less than the mixer's linear 0.6 N·m/(rad/s) assumes
+///   (≈0.06 N·m·s at pipe-following rates, [`crate::RobotPhysics`]), so with
+///   the defaults the heading loop is a second-order loop with ζ ≈ 0.1 that
+///   the actuator delay turns into a growing ±25° oscillation (measured on
+///   the default scenario: heading RMS 14.5°). The derivative on the bearing
+///   acts as yaw-rate feedback: 0.6·0.8 = 0.48 N·m·s of damping against a
+///   stiffness of 0.6·0.5 = 0.3 N·m/rad on I = 0.3 kg·m² gives ζ ≈ 0.9.
+/// - `cross_track_pid`: kd 2.0, derivative filter 0.2 s (defaults 0.05,
+///   0.1 s). The sway loop's stiffness 7·0.6 = 4.2 N/m on the 33.6 kg of
+///   mass and added mass with ≈2 N·s/m of drag has ζ ≈ 0.1 (a 15 s
+///   oscillation of ±5 cm); 7·2.0 = 14 N·s/m more gives ζ ≈ 0.65; the
+///   slower filter keeps the image noise out of the derivative.
+///
+/// Measured on the default scenario (in-process): cross-track RMS 3.4 → 1.9
+/// cm, heading RMS 14.5° → 2.0°.
 pub fn default_motion(sc: &Scenario) -> MotionConfig {
+    let base = MotionConfig::default();
     MotionConfig {
         follow_surge_mps: sc.robot.speed_m_s,
         mixer: sc.physics.legs.clone(),
-        ..MotionConfig::default()
+        heading_pid: PidConfig {
+            kp: 0.5,
+            kd: 0.8,
+            ..base.heading_pid
+        },
+        cross_track_pid: PidConfig {
+            kd: 2.0,
+            derivative_tau_s: 0.2,
+            ..base.cross_track_pid
+        },
+        ..base
     }
 }
 

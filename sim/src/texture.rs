@@ -74,9 +74,10 @@ impl FloorTexture {
     /// ripples, seed).
     ///
     /// - Pool: 2 mm texels (4.1 m period, larger than the pool, so the floor
-    ///   never repeats). Light-blue tiles of `tile_m` with their origin at the
-    ///   pool's corner, each tile's brightness jittered ±4 % by a hash of its
-    ///   index, 6 mm grey grout lines with 1-texel smooth edges, ±3 %
+    ///   never repeats). Mid-blue tiles (linear [0.33, 0.52, 0.64]) of
+    ///   `tile_m` with their origin at the pool's corner, each tile's
+    ///   brightness jittered ±4 % by a hash of its index, 5 mm off-white grout
+    ///   lines ([0.60, 0.62, 0.60]) with 1-texel smooth edges, ±3 %
     ///   low-frequency mottling.
     /// - Seabed: 4 mm texels (8.2 m period). Pale sand × (1 + 0.18 · fbm at
     ///   0.5 m) × (1 + 0.06 · grain) × ripples (1 + 0.10 · sin, crests at the
@@ -95,7 +96,7 @@ impl FloorTexture {
             WorldKind::Pool => {
                 let texel = 0.002f32;
                 let tile = world.tile_m as f32;
-                let grout_half = 0.003f32;
+                let grout_half = 0.0025f32;
                 for (y, row) in lvl0.chunks_exact_mut(n).enumerate() {
                     for (x, t) in row.iter_mut().enumerate() {
                         let (wx, wy) = ((x as f32 + 0.5) * texel, (y as f32 + 0.5) * texel);
@@ -106,8 +107,8 @@ impl FloorTexture {
                         let g = ((grout_half + 0.5 * texel - edge) / texel).clamp(0.0, 1.0);
                         let jit = 1.0 + 0.08 * (unit(hash2(ix as i32 as u32, iy as i32 as u32, seed)) - 0.5);
                         let mot = 1.0 + 0.03 * fbm(x, y, 256, 3, n, seed ^ 0xA5A5);
-                        let tile_c = [0.55 * jit * mot, 0.72 * jit * mot, 0.78 * jit * mot];
-                        let grout_c = [0.36 * mot, 0.40 * mot, 0.42 * mot];
+                        let tile_c = [0.33 * jit * mot, 0.52 * jit * mot, 0.64 * jit * mot];
+                        let grout_c = [0.60 * mot, 0.62 * mot, 0.60 * mot];
                         *t = to_texel([
                             tile_c[0] + (grout_c[0] - tile_c[0]) * g,
                             tile_c[1] + (grout_c[1] - tile_c[1]) * g,
