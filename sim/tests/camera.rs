@@ -89,7 +89,7 @@ fn band(mask: &[u8], y: usize) -> Option<(f64, f64)> {
     let row = &mask[y * 640..(y + 1) * 640];
     let (mut best, mut start) = (None::<(usize, usize)>, None);
     for x in 0..=640 {
-        let on = x < 640 && row[x] == 1;
+        let on = row.get(x) == Some(&1);
         match (on, start) {
             (true, None) => start = Some(x),
             (false, Some(s)) => {
