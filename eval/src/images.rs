@@ -4,29 +4,11 @@ use std::path::Path;
 
 use pipetrack_common::{FrameBuf, PixelFormat};
 
-/// Decodes an image file into an 8-bit frame: GRAY8 for grayscale files
-/// (with or without alpha), RGB8 for everything else (alpha dropped, 16-bit
-/// samples scaled to 8). Any size is accepted except an empty one.
-///
-/// Errors name the file and say what went wrong (unreadable, undecodable,
-/// zero size).
+/// Decodes an image file into an 8-bit frame: the capture stage's loader
+/// ([`pipetrack_capture::folder::load_image`]), so that evaluation sees
+/// exactly the frames a folder source would deliver.
 pub fn load_frame(path: &Path) -> Result<FrameBuf, String> {
-    let img = image::ImageReader::open(path)
-        .map_err(|e| format!("cannot open: {e}"))?
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read: {e}"))?
-        .decode()
-        .map_err(|e| format!("cannot decode: {e}"))?;
-    let (w, h) = (img.width(), img.height());
-    if w == 0 || h == 0 {
-        return Err(format!("image has zero size ({w}×{h})"));
-    }
-    let frame = if img.color().has_color() {
-        FrameBuf::from_vec(w, h, PixelFormat::Rgb8, img.into_rgb8().into_raw())
-    } else {
-        FrameBuf::from_vec(w, h, PixelFormat::Gray8, img.into_luma8().into_raw())
-    };
-    frame.map_err(|e| format!("bad frame: {e}"))
+    pipetrack_capture::folder::load_image(path)
 }
 
 /// Writes an RGB8 or GRAY8 frame as PNG.
