@@ -25,58 +25,24 @@
 //!
 //! Every comparison is pixel for pixel; no tolerance is used anywhere.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use pipetrack_common::{FrameBuf, PixelFormat};
 use pipetrack_vision::kernels::{color, contrast, filter, morphology, threshold};
 use pipetrack_vision::Plane;
 use serde_json::Value;
 
-// ---- allocation counting (per thread, so parallel tests don't interfere) ----
-
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-/// Allocations made by `f` on this thread.
-fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.with(|c| c.get());
-    f();
-    ALLOCS.with(|c| c.get()) - before
-}
+mod support;
+use support::{allocations_in, reference_dir};
 
 // ---- reference data ----
 
 fn dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/basic")
+    reference_dir("basic")
 }
 
 fn manifest() -> Value {
-    let text = std::fs::read_to_string(dir().join("manifest.json")).expect("manifest.json");
-    let m: Value = serde_json::from_str(&text).expect("manifest JSON");
-    assert_eq!(m["opencv_version"], "5.1.0");
-    m
+    support::manifest("basic")
 }
 
 /// The checks of one kernel; fails when there are fewer than `min`.

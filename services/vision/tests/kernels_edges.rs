@@ -21,58 +21,24 @@
 //!   and a synthetic two-stripe pipe); the segments are compared as an
 //!   ordered list.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use pipetrack_vision::kernels::edges::{sobel3x3, Canny, I16Plane, SobelBorder};
 use pipetrack_vision::kernels::hough::{HoughParams, LineSegment, ProbabilisticHough};
 use pipetrack_vision::Plane;
 use serde_json::Value;
 
-// ---- allocation counting (per thread, so parallel tests don't interfere) ----
-
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-/// Allocations made by `f` on this thread.
-fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.with(|c| c.get());
-    f();
-    ALLOCS.with(|c| c.get()) - before
-}
+mod support;
+use support::{allocations_in, reference_dir};
 
 // ---- reference data ----
 
 fn dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/edges")
+    reference_dir("edges")
 }
 
 fn manifest() -> Value {
-    let text = std::fs::read_to_string(dir().join("manifest.json")).expect("manifest.json");
-    let m: Value = serde_json::from_str(&text).expect("manifest JSON");
-    assert_eq!(m["opencv_version"], "5.1.0");
-    m
+    support::manifest("edges")
 }
 
 fn load_png(name: &str) -> Plane {
