@@ -557,3 +557,41 @@ mod tests {
         assert!(monotonic_ns() >= a + 2_000_000);
     }
 }
+
+/// How one wait of a stage's loop ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wake {
+    /// The attached listener has events: take the new samples.
+    Event,
+    /// The timeout ran out (heartbeat or watchdog due).
+    Timeout,
+    /// SIGTERM or SIGINT: leave the loop.
+    Stop,
+}
+
+/// Sleeps in `waitset` until the listener behind `guard` has events, the
+/// `timeout` passes, or termination is requested: the one wait every
+/// subscribing stage's loop makes.
+///
+/// Errors: the WaitSet failed (as text).
+pub fn wait_once(
+    waitset: &iceoryx2::waitset::WaitSet<Ipc>,
+    guard: &iceoryx2::waitset::WaitSetGuard<'_, '_, Ipc>,
+    timeout: Duration,
+) -> Result<Wake, String> {
+    let mut woke = false;
+    let run = waitset.wait_and_process_once_with_timeout(
+        |id| {
+            woke |= id.has_event_from(guard);
+            CallbackProgression::Continue
+        },
+        timeout,
+    );
+    match run {
+        Ok(iceoryx2::waitset::WaitSetRunResult::TerminationRequest)
+        | Ok(iceoryx2::waitset::WaitSetRunResult::Interrupt) => Ok(Wake::Stop),
+        Ok(_) if woke => Ok(Wake::Event),
+        Ok(_) => Ok(Wake::Timeout),
+        Err(e) => Err(format!("waitset: {e:?}")),
+    }
+}

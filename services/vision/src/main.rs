@@ -13,8 +13,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use pipetrack_common::iceoryx2::prelude::*;
-use pipetrack_common::iceoryx2::waitset::WaitSetRunResult;
-use pipetrack_common::ipc::{monotonic_ns, open_node, FrameInlet, Inlet, Outlet};
+use pipetrack_common::ipc::{monotonic_ns, open_node, wait_once, FrameInlet, Inlet, Outlet, Wake};
 use pipetrack_common::stage::{init_tracing, Beat, StageArgs, Systemd, TopicsConfig};
 use pipetrack_common::topics::{node_name, SkipReason, StageId, DETECTIONS, FRAMES, HINT};
 use pipetrack_common::{Detection, Frame, SearchHint};
@@ -82,21 +81,11 @@ fn run(args: &StageArgs) -> Result<(), String> {
         if let Some(m) = systemd.max_sleep() {
             wait = wait.min(m);
         }
-        let mut woke = false;
-        let r = waitset.wait_and_process_once_with_timeout(
-            |id| {
-                if id.has_event_from(&guard) {
-                    woke = true;
-                }
-                CallbackProgression::Continue
-            },
-            wait,
-        );
-        match r {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
-            Ok(_) => {}
-            Err(e) => return Err(format!("waitset: {e:?}")),
-        }
+        let woke = match wait_once(&waitset, &guard, wait)? {
+            Wake::Stop => break,
+            Wake::Event => true,
+            Wake::Timeout => false,
+        };
         if woke {
             frames.drain_events();
             hints.drain_events();
