@@ -4,13 +4,15 @@
 //! and tracker over image files as consecutive frames), `eval` (accuracy on
 //! synthetic frames and the labelled photos, beside the OpenCV yardstick),
 //! `synth` (write synthetic frames with their truth), `bench` (speed against
-//! the OpenCV yardstick on the same frames).
+//! the OpenCV yardstick on the same frames), `fake-legs`, `up` and `status`
+//! (the running system), `sim` (the closed-loop simulator, the main job).
 
 mod bench;
 mod detect;
 mod eval;
 mod fake_legs;
 mod overlay;
+mod sim;
 mod synth;
 mod track;
 mod up;
@@ -67,6 +69,9 @@ enum Command {
     Up(up::UpArgs),
     /// Live and dead stages and their topic rates (non-zero exit when one is not live).
     Status(up::UpArgs),
+    /// The closed-loop simulator: the four stage processes follow a pipe in
+    /// a simulated pool or seabed; prints the run's figures.
+    Sim(sim::SimArgs),
 }
 
 /// Loads the `[vision]` section of a config file (defaults for what it omits).
@@ -132,6 +137,7 @@ fn main() -> ExitCode {
         Command::FakeLegs(args) => fake_legs::run(&args),
         Command::Up(args) => up::up(&args),
         Command::Status(args) => up::status(&args),
+        Command::Sim(args) => sim::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -25,7 +25,7 @@ use iceoryx2::sample::Sample;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
-use crate::topics::{FrameHeader, TopicSpec, FRAMES};
+use crate::topics::{FrameHeader, TopicSpec};
 
 /// The iceoryx2 service flavour of every pipetrack port: inter-process.
 pub type Ipc = ipc::Service;
@@ -157,9 +157,13 @@ pub fn open_fixed<T: ZeroCopySend + Copy + fmt::Debug + 'static>(
         .map_err(|e| IpcError::new(format!("open service {name}"), e))
 }
 
-/// Opens (or creates) the frame service `name` (bounds of [`FRAMES`]).
-pub fn open_frames(node: &Node<Ipc>, name: &str) -> Result<PubSubFactory<Ipc, [u8], FrameHeader>, IpcError> {
-    let spec = &FRAMES;
+/// Opens (or creates) the frame service `name` with the bounds of `spec`
+/// ([`FRAMES`](crate::topics::FRAMES) or [`SIM_CAMERA`](crate::topics::SIM_CAMERA)).
+pub fn open_frames(
+    node: &Node<Ipc>,
+    name: &str,
+    spec: &TopicSpec,
+) -> Result<PubSubFactory<Ipc, [u8], FrameHeader>, IpcError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<[u8]>()
         .user_header::<FrameHeader>()
@@ -306,13 +310,12 @@ pub struct FrameOutlet {
 }
 
 impl FrameOutlet {
-    /// A frame publisher on service `name` for frames of at most
-    /// `max_len` bytes. The whole data segment
-    /// ([`TopicSpec::reserved_bytes`] of [`FRAMES`]) is reserved now and
-    /// never grows.
-    pub fn create(node: &Node<Ipc>, name: &str, max_len: usize) -> Result<Self, IpcError> {
-        let spec = &FRAMES;
-        let service = open_frames(node, name)?;
+    /// A frame publisher on service `name` with the bounds of `spec`
+    /// ([`FRAMES`](crate::topics::FRAMES) for the camera frames) for frames of at most `max_len`
+    /// bytes. The whole data segment ([`TopicSpec::reserved_bytes`]) is
+    /// reserved now and never grows.
+    pub fn create(node: &Node<Ipc>, name: &str, spec: &TopicSpec, max_len: usize) -> Result<Self, IpcError> {
+        let service = open_frames(node, name, spec)?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(max_len)
@@ -401,11 +404,11 @@ pub struct FrameInlet {
 }
 
 impl FrameInlet {
-    /// A frame subscriber on service `name` (queue 1: the newest frame
-    /// replaces an unread one), and a listener beside it.
-    pub fn create(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
-        let spec = &FRAMES;
-        let service = open_frames(node, name)?;
+    /// A frame subscriber on service `name` with the bounds of `spec`
+    /// (queue 1 for [`FRAMES`](crate::topics::FRAMES): the newest frame replaces an unread one),
+    /// and a listener beside it.
+    pub fn create(node: &Node<Ipc>, name: &str, spec: &TopicSpec) -> Result<Self, IpcError> {
+        let service = open_frames(node, name, spec)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(spec.queue)
@@ -422,6 +425,11 @@ impl FrameInlet {
         })
     }
 
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
     /// The listener, to attach to a `WaitSet`.
     pub fn listener(&self) -> &Listener<Ipc> {
         &self.listener
@@ -430,6 +438,13 @@ impl FrameInlet {
     /// Consumes the pending notifications.
     pub fn drain_events(&self) {
         let _ = self.listener.try_wait(|_| {});
+    }
+
+    /// Sleeps until the publisher announces a frame or `timeout` passes
+    /// (for a single-input loop that needs no `WaitSet`), consuming the
+    /// notifications; returns early on a signal.
+    pub fn wait(&self, timeout: Duration) {
+        let _ = self.listener.timed_wait(|_| {}, timeout);
     }
 
     /// The queued frame (borrowed from shared memory until dropped), `None`
@@ -449,7 +464,7 @@ impl FrameInlet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::topics::{LegStatus, DETECTIONS, LEGS};
+    use crate::topics::{LegStatus, DETECTIONS, FRAMES, LEGS};
     use crate::{Detection, PixelFormat};
 
     fn node(tag: &str) -> (Node<Ipc>, String) {
@@ -474,8 +489,8 @@ mod tests {
     fn a_slow_frame_subscriber_gets_the_newest_frame() {
         let (n, p) = node("frames");
         let name = format!("{p}/frames");
-        let inlet = FrameInlet::create(&n, &name).unwrap();
-        let outlet = FrameOutlet::create(&n, &name, 4 * 2 * 3).unwrap();
+        let inlet = FrameInlet::create(&n, &name, &FRAMES).unwrap();
+        let outlet = FrameOutlet::create(&n, &name, &FRAMES, 4 * 2 * 3).unwrap();
         for seq in 0..5u64 {
             let r = outlet.publish(header(seq, 4, 2), |buf| {
                 buf.fill(seq as u8);
@@ -494,7 +509,7 @@ mod tests {
     #[test]
     fn frame_publisher_checks_sizes_and_returns_fill_errors() {
         let (n, p) = node("checks");
-        let outlet = FrameOutlet::create(&n, &format!("{p}/frames"), 100).unwrap();
+        let outlet = FrameOutlet::create(&n, &format!("{p}/frames"), &FRAMES, 100).unwrap();
         assert!(
             outlet.publish(header(0, 10, 10), |_| Ok::<(), ()>(())).is_err(),
             "300 B > 100 B"

@@ -30,6 +30,13 @@
 //! | `commands` | motion → 3 observers | [`MotionCommand`] | 4 |
 //! | `legs` | motion → 3 observers | [`LegStatus`] | 4, history 1 |
 //! | `heartbeat/<stage>` | each stage → supervisor, status, 1 observer | [`Heartbeat`] | 2, history 1 |
+//! | `sim_camera` | simulator → capture, 1 observer | `[u8]` + [`FrameHeader`] | 1, newest wins |
+//! | `sim_truth` | simulator → 2 observers | [`SimTruth`] | 4 |
+//!
+//! The two `sim_*` topics exist only in simulation (`pipetrack sim`): the
+//! simulated camera's frames, which the capture stage's `simulator` source
+//! publishes on `frames` as it would a camera's, and the geometric truth of
+//! each frame for recorders and reports.
 //!
 //! All services overflow safely: a full subscriber queue loses its *oldest*
 //! sample, so a slow subscriber always gets the newest frame, never a
@@ -430,6 +437,40 @@ impl LegStatus {
     }
 }
 
+/// The simulator's truth for one frame (`sim_truth`): where the pipe really
+/// is in the image (from the geometry, not from vision) and where the robot
+/// is in the world. Angles and offsets follow `docs/CONVENTIONS.md`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("pipetrack.SimTruth.v1")]
+pub struct SimTruth {
+    /// The frame's sequence number on `sim_camera`.
+    pub seq: u64,
+    /// The frame's capture time, `CLOCK_MONOTONIC` ns (the key shared with
+    /// its detection, track state and command).
+    pub timestamp_ns: u64,
+    /// Simulated time, seconds from the start of the run.
+    pub sim_time_s: f64,
+    /// Robot position, world frame, metres.
+    pub robot_x_m: f64,
+    /// Robot position, metres.
+    pub robot_y_m: f64,
+    /// Robot heading, degrees from +x.
+    pub robot_heading_deg: f64,
+    /// Signed distance to the pipe's centreline, metres (+ pipe to the right).
+    pub cross_track_m: f64,
+    /// The pipe's direction at the nearest point, degrees from +x.
+    pub ideal_heading_deg: f64,
+    /// True axis angle in the image, degrees (0 when not visible).
+    pub angle_deg: f64,
+    /// True axis offset in the image, pixels (0 when not visible).
+    pub offset_px: f64,
+    /// The pipe crosses the image's middle row.
+    pub visible: bool,
+    /// Zero.
+    pub reserved: [u8; 7],
+}
+
 /// The payload of a topic.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PayloadKind {
@@ -624,8 +665,44 @@ pub const HEARTBEAT: TopicSpec = TopicSpec {
     publisher_loans: 1,
 };
 
-/// Every topic spec, in dataflow order.
-pub const ALL_TOPICS: [&TopicSpec; 7] = [&FRAMES, &DETECTIONS, &HINT, &TRACK, &COMMANDS, &LEGS, &HEARTBEAT];
+/// `sim_camera`: the simulator → capture (its `simulator` source). The same
+/// bounds as [`FRAMES`]: the simulator renders the next frame only after the
+/// last one's command came back (lockstep) or at the camera's rate.
+pub const SIM_CAMERA: TopicSpec = TopicSpec {
+    name: "sim_camera",
+    publisher: "simulator",
+    subscribers: &["capture"],
+    ..FRAMES
+};
+
+/// `sim_truth`: the simulator → observers (recorder, reports, tests): the
+/// geometric truth of every simulated frame, keyed by its capture time.
+pub const SIM_TRUTH: TopicSpec = TopicSpec {
+    name: "sim_truth",
+    publisher: "simulator",
+    subscribers: &[],
+    payload: fixed::<SimTruth>("pipetrack.SimTruth.v1"),
+    max_publishers: 1,
+    max_subscribers: 2,
+    max_nodes: 6,
+    queue: 4,
+    borrowed: 1,
+    history: 0,
+    publisher_loans: 1,
+};
+
+/// Every topic spec, in dataflow order (the simulator's last).
+pub const ALL_TOPICS: [&TopicSpec; 9] = [
+    &FRAMES,
+    &DETECTIONS,
+    &HINT,
+    &TRACK,
+    &COMMANDS,
+    &LEGS,
+    &HEARTBEAT,
+    &SIM_CAMERA,
+    &SIM_TRUTH,
+];
 
 /// Why a prefix is not usable.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -678,11 +755,12 @@ pub fn node_name(prefix: &str, stage: &str) -> String {
 
 /// One line per topic: name, payload size, samples per publisher and the
 /// reserved bytes, for a frame payload of `frame_bytes` (the table in
-/// `deploy/README.md` is this output for 640×480 RGB8).
+/// `deploy/README.md` is this output for 640×480 RGB8); the total counts
+/// the robot's topics, the simulator's follow it.
 pub fn memory_table(frame_bytes: usize) -> String {
     let mut s = String::from("topic        payload_B  samples  reserved_B  (per publisher)\n");
     let mut total = 0;
-    for t in ALL_TOPICS {
+    for t in ALL_TOPICS.iter().filter(|t| t.publisher != "simulator") {
         let publishers = if t.name == HEARTBEAT.name {
             StageId::ALL.len()
         } else {
@@ -704,6 +782,15 @@ pub fn memory_table(frame_bytes: usize) -> String {
         ));
     }
     s.push_str(&format!("total reserved: {total} bytes\n"));
+    for t in ALL_TOPICS.iter().filter(|t| t.publisher == "simulator") {
+        s.push_str(&format!(
+            "{:<12} {:>9} {:>8} {:>11}  (simulation only)\n",
+            t.name,
+            t.payload_bytes(frame_bytes),
+            t.samples_per_publisher(),
+            t.reserved_bytes(frame_bytes),
+        ));
+    }
     s
 }
 
@@ -746,8 +833,9 @@ mod tests {
             (5 * DEFAULT_FRAME_BYTES..5 * (DEFAULT_FRAME_BYTES + 256)).contains(&frame),
             "{frame}"
         );
+        assert_eq!(SIM_CAMERA.samples_per_publisher(), 5);
         // Every non-frame topic stays small.
-        for t in ALL_TOPICS.iter().filter(|t| t.name != "frames") {
+        for t in ALL_TOPICS.iter().filter(|t| t.payload != PayloadKind::Frame) {
             assert!(t.reserved_bytes(DEFAULT_FRAME_BYTES) < 8 * 1024, "{}", t.name);
         }
     }
@@ -757,6 +845,7 @@ mod tests {
         let table = memory_table(DEFAULT_FRAME_BYTES);
         println!("{table}");
         assert_eq!(table.lines().count(), ALL_TOPICS.len() + 2);
+        assert!(table.lines().last().unwrap().ends_with("(simulation only)"));
     }
 
     #[test]
@@ -785,6 +874,7 @@ mod tests {
             (&TRACK, std::mem::size_of::<TrackState>()),
             (&HEARTBEAT, std::mem::size_of::<Heartbeat>()),
             (&LEGS, std::mem::size_of::<LegStatus>()),
+            (&SIM_TRUTH, std::mem::size_of::<SimTruth>()),
         ] {
             assert_eq!(spec.payload_bytes(0), size, "{}", spec.name);
         }

@@ -21,7 +21,11 @@
 //! - [`camera`]: the ray-cast renderer and the image-space truth
 //!   ([`ImageTruth`]).
 //! - [`texture`]: baked floor textures.
-//! - [`run`]: the in-process closed loop and its [`RunReport`].
+//! - [`run`]: the in-process closed loop, the [`Scorer`] behind every
+//!   [`RunReport`].
+//! - [`live`]: the closed loop with the four stage processes
+//!   ([`run_live`], what `pipetrack sim` runs): the simulator as camera
+//!   (`sim_camera`, `sim_truth`) and as the fake leg controller's robot.
 //! - [`plot`]: PNG plots (top view, heading over time) with a built-in
 //!   bitmap font ([`font`]).
 //!
@@ -35,6 +39,7 @@
 
 pub mod camera;
 pub mod font;
+pub mod live;
 pub mod plot;
 pub mod robot;
 pub mod run;
@@ -43,7 +48,8 @@ pub mod texture;
 pub mod world;
 
 pub use camera::{ImageTruth, SimCamera};
+pub use live::{run_live, LiveOptions, LiveReport, LiveStats, Pacing};
 pub use robot::{Robot, RobotPhysics, RobotState};
-pub use run::{format_table, run_inprocess, RunOptions, RunReport, TraceSample};
+pub use run::{format_table, run_inprocess, RunOptions, RunReport, Scorer, TraceSample};
 pub use scenario::{Scenario, ScenarioError, WorldKind, DEFAULT_SCENARIO_TOML};
 pub use world::{PipePath, World};

@@ -52,7 +52,7 @@ use pipetrack_tracker::{Tracker, TrackerConfig};
 use pipetrack_vision::{PipeDetector, VisionParams};
 use serde::Serialize;
 
-use crate::camera::SimCamera;
+use crate::camera::{ImageTruth, SimCamera};
 use crate::robot::{Robot, RobotState};
 use crate::scenario::{Scenario, WorldKind};
 use crate::world::World;
@@ -262,6 +262,233 @@ pub fn walls(sc: &Scenario) -> Option<[f64; 4]> {
     (sc.world.kind == WorldKind::Pool).then_some([0.0, 0.0, sc.world.size_m[0], sc.world.size_m[1]])
 }
 
+/// The truth of one pose: the signed cross-track error (metres, + pipe to
+/// the robot's right) and the ideal heading (the pipe's direction at the
+/// nearest point, degrees); `(0, the robot's heading)` when the pipe has no
+/// nearest point.
+pub fn track_errors(world: &World, pose: &RobotState) -> (f64, f64) {
+    let (sn, cs) = pose.heading_rad.sin_cos();
+    match world.pipe.nearest([pose.x, pose.y]) {
+        Some(n) => {
+            let by = -sn * (n.point[0] - pose.x) + cs * (n.point[1] - pose.y);
+            (
+                if by < 0.0 { -n.distance } else { n.distance },
+                n.heading_rad.to_degrees(),
+            )
+        }
+        None => (0.0, pose.heading_rad.to_degrees()),
+    }
+}
+
+/// What the loop did on one frame, for the [`Scorer`].
+#[derive(Clone, Copy, Debug)]
+pub struct FrameOutcome {
+    /// The detector found a pipe, at this axis angle (degrees) and offset (pixels).
+    pub found: bool,
+    /// Detected axis angle, degrees.
+    pub angle_deg: f64,
+    /// Detected axis offset, pixels.
+    pub offset_px: f64,
+    /// The tracker's status.
+    pub status: TrackStatus,
+    /// The controller's mode.
+    pub mode: MotionMode,
+}
+
+/// The bookkeeping behind a [`RunReport`] (module docs, "Figures"), shared
+/// by the in-process loop and the multi-process simulator: fed the pose, the
+/// truth and the loop's outcome of every frame, it keeps the sums, the
+/// events and (optionally) the trace.
+#[derive(Clone, Debug)]
+pub struct Scorer {
+    name: String,
+    dt: f64,
+    end: [f64; 2],
+    end_zone_from: f64,
+    keep_trace: bool,
+    s_start: f64,
+    s_now: f64,
+    trace: Vec<TraceSample>,
+    frames: u64,
+    tracking_frames: u64,
+    sum_ct2: f64,
+    sum_h2: f64,
+    n_err: u64,
+    ct_max: f64,
+    all_ct2: f64,
+    all_h2: f64,
+    all_ct_max: f64,
+    acquired_at: Option<f64>,
+    prev_status: TrackStatus,
+    lost_events: u32,
+    reacq_max: f64,
+    open_loss: Option<f64>,
+    untracked_since: Option<f64>,
+    longest_untracked: f64,
+    visible_frames: u64,
+    hits: u64,
+    t: f64,
+}
+
+impl Scorer {
+    /// A scorer for a run of `sc` in `world` starting at `start`.
+    pub fn new(sc: &Scenario, world: &World, start: &RobotState, keep_trace: bool) -> Scorer {
+        let model = sc.camera_model();
+        let lookahead = model.x_forward_m + model.height_m / model.pitch_deg.to_radians().tan();
+        let s_start = world.pipe.nearest([start.x, start.y]).map_or(0.0, |n| n.s);
+        Scorer {
+            name: sc.name.clone(),
+            dt: 1.0 / sc.fps,
+            end: world.pipe.end(),
+            end_zone_from: world.pipe.length() - lookahead - COMPLETE_RADIUS_M,
+            keep_trace,
+            s_start,
+            s_now: s_start,
+            trace: Vec::new(),
+            frames: 0,
+            tracking_frames: 0,
+            sum_ct2: 0.0,
+            sum_h2: 0.0,
+            n_err: 0,
+            ct_max: 0.0,
+            all_ct2: 0.0,
+            all_h2: 0.0,
+            all_ct_max: 0.0,
+            acquired_at: None,
+            prev_status: TrackStatus::Lost,
+            lost_events: 0,
+            reacq_max: 0.0,
+            open_loss: None,
+            untracked_since: None,
+            longest_untracked: 0.0,
+            visible_frames: 0,
+            hits: 0,
+            t: 0.0,
+        }
+    }
+
+    /// Notes the robot at `pose` at time `t` (before its frame is rendered);
+    /// returns whether it has reached the pipe's far end (the run completes).
+    pub fn at(&mut self, world: &World, pose: &RobotState, t: f64) -> bool {
+        self.t = t;
+        if let Some(n) = world.pipe.nearest([pose.x, pose.y]) {
+            self.s_now = n.s;
+        }
+        (pose.x - self.end[0]).hypot(pose.y - self.end[1]) <= COMPLETE_RADIUS_M
+    }
+
+    /// Frames scored so far.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// Scores one frame at time `t`: the robot was at `pose`, the frame's
+    /// truth is `truth`, the loop did `out`.
+    pub fn frame(&mut self, world: &World, t: f64, pose: &RobotState, truth: &ImageTruth, out: &FrameOutcome) {
+        self.t = t;
+        self.frames += 1;
+        let (ct, ideal_deg) = track_errors(world, pose);
+        let heading_deg = pose.heading_rad.to_degrees();
+        let herr = wrap_deg(ideal_deg - heading_deg);
+        if self.acquired_at.is_none() && out.mode == MotionMode::Follow {
+            self.acquired_at = Some(t);
+        }
+        self.all_ct2 += ct * ct;
+        self.all_h2 += herr * herr;
+        self.all_ct_max = self.all_ct_max.max(ct.abs());
+        if self.acquired_at.is_some() {
+            self.sum_ct2 += ct * ct;
+            self.sum_h2 += herr * herr;
+            self.ct_max = self.ct_max.max(ct.abs());
+            self.n_err += 1;
+        }
+        let in_end_zone = self.s_now >= self.end_zone_from;
+        if out.status == TrackStatus::Tracking {
+            self.tracking_frames += 1;
+            if let Some(t0) = self.open_loss.take() {
+                self.reacq_max = self.reacq_max.max(t - t0);
+            }
+        }
+        if self.prev_status.has_estimate() && out.status == TrackStatus::Lost && !in_end_zone {
+            self.lost_events += 1;
+            self.open_loss = Some(t);
+        }
+        self.prev_status = out.status;
+        if self.acquired_at.is_some() && !in_end_zone && out.status != TrackStatus::Tracking {
+            let t0 = *self.untracked_since.get_or_insert(t);
+            self.longest_untracked = self.longest_untracked.max(t - t0 + self.dt);
+        } else {
+            self.untracked_since = None;
+        }
+        if truth.visible {
+            self.visible_frames += 1;
+            let hit = out.found
+                && angle_diff_deg(out.angle_deg, truth.angle_deg).abs() <= HIT_ANGLE_DEG
+                && (out.offset_px - truth.offset_px).abs() <= HIT_OFFSET_PX;
+            self.hits += hit as u64;
+        }
+        if self.keep_trace {
+            self.trace.push(TraceSample {
+                t_s: t,
+                x_m: pose.x,
+                y_m: pose.y,
+                heading_deg,
+                ideal_heading_deg: heading_deg + herr,
+                cross_track_m: ct,
+                mode: out.mode.name(),
+                status: out.status.name(),
+                found: out.found,
+                truth_visible: truth.visible,
+                truth_angle_deg: truth.angle_deg,
+                truth_offset_px: truth.offset_px,
+                det_angle_deg: if out.found { out.angle_deg } else { 0.0 },
+                det_offset_px: if out.found { out.offset_px } else { 0.0 },
+                turbidity: truth.turbidity,
+            });
+        }
+    }
+
+    /// The report: `completed` as the loop decided, `wall_time_s` measured by it.
+    pub fn finish(self, completed: bool, wall_time_s: f64) -> RunReport {
+        let (rms_ct, rms_h, max_ct) = if self.n_err > 0 {
+            let n = self.n_err as f64;
+            ((self.sum_ct2 / n).sqrt(), (self.sum_h2 / n).sqrt(), self.ct_max)
+        } else if self.frames > 0 {
+            let n = self.frames as f64;
+            ((self.all_ct2 / n).sqrt(), (self.all_h2 / n).sqrt(), self.all_ct_max)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        RunReport {
+            scenario: self.name,
+            completed,
+            cross_track_rms_m: rms_ct,
+            cross_track_max_m: max_ct,
+            heading_rms_deg: rms_h,
+            tracking_fraction: if self.frames > 0 {
+                self.tracking_frames as f64 / self.frames as f64
+            } else {
+                0.0
+            },
+            distance_along_pipe_m: self.s_now - self.s_start,
+            lost_events: self.lost_events,
+            reacquire_s_max: self.reacq_max,
+            losses_not_reacquired: self.open_loss.is_some() as u32,
+            longest_untracked_s: self.longest_untracked,
+            detection_hit_rate: if self.visible_frames > 0 {
+                self.hits as f64 / self.visible_frames as f64
+            } else {
+                1.0
+            },
+            acquired_at_s: self.acquired_at,
+            frames: self.frames,
+            sim_time_s: self.t,
+            wall_time_s,
+            trace: self.trace,
+        }
+    }
+}
+
 /// Runs `sc` in one process (module docs for the loop and the figures).
 ///
 /// Deterministic: the same scenario and options give the same report
@@ -279,39 +506,18 @@ pub fn run_inprocess(sc: &Scenario, opts: &RunOptions) -> Result<RunReport, RunE
     let mut ctl = Controller::new(opts.motion.clone().unwrap_or_else(|| default_motion(sc)), model)?;
     let duration = opts.duration_s.unwrap_or(sc.duration_s);
     let dt = 1.0 / sc.fps;
-    let pipe = &world.pipe;
-    let end = pipe.end();
-    let length = pipe.length();
-    let lookahead = model.x_forward_m + model.height_m / model.pitch_deg.to_radians().tan();
-    let end_zone_from = length - lookahead - COMPLETE_RADIUS_M;
-
-    let s_start = pipe.nearest([robot.state().x, robot.state().y]).map_or(0.0, |n| n.s);
+    let mut score = Scorer::new(sc, &world, robot.state(), opts.keep_trace);
     let mut hint: Option<SearchHint> = None;
-    let mut trace = Vec::new();
-    let (mut frames, mut tracking_frames) = (0u64, 0u64);
-    let (mut sum_ct2, mut sum_h2, mut n_err, mut ct_max) = (0.0, 0.0, 0u64, 0.0f64);
-    let (mut all_ct2, mut all_h2, mut all_ct_max) = (0.0, 0.0, 0.0f64);
-    let mut acquired_at: Option<f64> = None;
-    let mut prev_status = TrackStatus::Lost;
-    let (mut lost_events, mut reacq_max, mut open_loss) = (0u32, 0.0f64, None::<f64>);
-    let (mut untracked_since, mut longest_untracked) = (None::<f64>, 0.0f64);
-    let (mut visible_frames, mut hits) = (0u64, 0u64);
     let mut completed = false;
-    let mut t = 0.0;
-    let mut s_now = s_start;
     for k in 0u64.. {
-        t = k as f64 * dt;
+        let t = k as f64 * dt;
         if t > duration + 1e-9 {
-            t = duration;
+            score.at(&world, robot.state(), duration);
             break;
         }
         robot.advance_to(t, world.current_m_s);
         let pose = *robot.state();
-        let near = pipe.nearest([pose.x, pose.y]);
-        if let Some(n) = near {
-            s_now = n.s;
-        }
-        if (pose.x - end[0]).hypot(pose.y - end[1]) <= COMPLETE_RADIUS_M {
+        if score.at(&world, &pose, t) {
             completed = true;
             break;
         }
@@ -322,118 +528,16 @@ pub fn run_inprocess(sc: &Scenario, opts: &RunOptions) -> Result<RunReport, RunE
         hint = track.hint.valid.then_some(track.hint);
         let cmd = ctl.step(&track);
         robot.command(cmd.legs, t + opts.processing_latency_s);
-        frames += 1;
-
-        // Truth errors.
-        let (sn, cs) = pose.heading_rad.sin_cos();
-        let (ct, ideal_deg) = match near {
-            Some(n) => {
-                let by = -sn * (n.point[0] - pose.x) + cs * (n.point[1] - pose.y);
-                (
-                    if by < 0.0 { -n.distance } else { n.distance },
-                    n.heading_rad.to_degrees(),
-                )
-            }
-            None => (0.0, pose.heading_rad.to_degrees()),
+        let outcome = FrameOutcome {
+            found: det.found,
+            angle_deg: det.angle_deg as f64,
+            offset_px: det.offset_px as f64,
+            status: track.status,
+            mode: cmd.mode,
         };
-        let heading_deg = pose.heading_rad.to_degrees();
-        let herr = wrap_deg(ideal_deg - heading_deg);
-        if acquired_at.is_none() && cmd.mode == MotionMode::Follow {
-            acquired_at = Some(t);
-        }
-        all_ct2 += ct * ct;
-        all_h2 += herr * herr;
-        all_ct_max = all_ct_max.max(ct.abs());
-        if acquired_at.is_some() {
-            sum_ct2 += ct * ct;
-            sum_h2 += herr * herr;
-            ct_max = ct_max.max(ct.abs());
-            n_err += 1;
-        }
-        let in_end_zone = s_now >= end_zone_from;
-        // Track status bookkeeping.
-        if track.status == TrackStatus::Tracking {
-            tracking_frames += 1;
-            if let Some(t0) = open_loss.take() {
-                reacq_max = reacq_max.max(t - t0);
-            }
-        }
-        if prev_status.has_estimate() && track.status == TrackStatus::Lost && !in_end_zone {
-            lost_events += 1;
-            open_loss = Some(t);
-        }
-        prev_status = track.status;
-        if acquired_at.is_some() && !in_end_zone && track.status != TrackStatus::Tracking {
-            let t0 = *untracked_since.get_or_insert(t);
-            longest_untracked = longest_untracked.max(t - t0 + dt);
-        } else {
-            untracked_since = None;
-        }
-        if truth.visible {
-            visible_frames += 1;
-            let hit = det.found
-                && angle_diff_deg(det.angle_deg as f64, truth.angle_deg).abs() <= HIT_ANGLE_DEG
-                && (det.offset_px as f64 - truth.offset_px).abs() <= HIT_OFFSET_PX;
-            hits += hit as u64;
-        }
-        if opts.keep_trace {
-            trace.push(TraceSample {
-                t_s: t,
-                x_m: pose.x,
-                y_m: pose.y,
-                heading_deg,
-                ideal_heading_deg: heading_deg + herr,
-                cross_track_m: ct,
-                mode: cmd.mode.name(),
-                status: track.status.name(),
-                found: det.found,
-                truth_visible: truth.visible,
-                truth_angle_deg: truth.angle_deg,
-                truth_offset_px: truth.offset_px,
-                det_angle_deg: if det.found { det.angle_deg as f64 } else { 0.0 },
-                det_offset_px: if det.found { det.offset_px as f64 } else { 0.0 },
-                turbidity: truth.turbidity,
-            });
-        }
+        score.frame(&world, t, &pose, &truth, &outcome);
     }
-    let (rms_ct, rms_h, max_ct) = if n_err > 0 {
-        ((sum_ct2 / n_err as f64).sqrt(), (sum_h2 / n_err as f64).sqrt(), ct_max)
-    } else if frames > 0 {
-        (
-            (all_ct2 / frames as f64).sqrt(),
-            (all_h2 / frames as f64).sqrt(),
-            all_ct_max,
-        )
-    } else {
-        (0.0, 0.0, 0.0)
-    };
-    Ok(RunReport {
-        scenario: sc.name.clone(),
-        completed,
-        cross_track_rms_m: rms_ct,
-        cross_track_max_m: max_ct,
-        heading_rms_deg: rms_h,
-        tracking_fraction: if frames > 0 {
-            tracking_frames as f64 / frames as f64
-        } else {
-            0.0
-        },
-        distance_along_pipe_m: s_now - s_start,
-        lost_events,
-        reacquire_s_max: reacq_max,
-        losses_not_reacquired: open_loss.is_some() as u32,
-        longest_untracked_s: longest_untracked,
-        detection_hit_rate: if visible_frames > 0 {
-            hits as f64 / visible_frames as f64
-        } else {
-            1.0
-        },
-        acquired_at_s: acquired_at,
-        frames,
-        sim_time_s: t,
-        wall_time_s: started.elapsed().as_secs_f64(),
-        trace,
-    })
+    Ok(score.finish(completed, started.elapsed().as_secs_f64()))
 }
 
 /// A fixed-width text table of reports, one row per report, with a header:

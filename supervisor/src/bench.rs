@@ -29,8 +29,8 @@ use pipetrack_common::iceoryx2::waitset::WaitSetRunResult;
 use pipetrack_common::ipc::{monotonic_ns, open_node, FrameInlet, FrameOutlet, Inlet, Ipc};
 use pipetrack_common::stage::{section_of, StageArgs};
 use pipetrack_common::topics::{
-    heartbeat_service_name, service_name, FrameHeader, Heartbeat, LegStatus, StageId, COMMANDS, DETECTIONS, HEARTBEAT,
-    LEGS, TRACK,
+    heartbeat_service_name, service_name, FrameHeader, Heartbeat, LegStatus, StageId, COMMANDS, DETECTIONS, FRAMES,
+    HEARTBEAT, LEGS, TRACK,
 };
 use pipetrack_common::{Detection, MotionCommand, PixelFormat, TrackState};
 use serde::Serialize;
@@ -362,7 +362,7 @@ pub fn bench_frame_hop(sizes: &[(u32, u32)], count: usize) -> Result<Vec<HopResu
         let receiver = std::thread::spawn(move || -> Result<Vec<f64>, String> {
             let (node, _) =
                 open_node(&format!("hop-{}-{k}/rx", std::process::id()), None).map_err(|e| e.to_string())?;
-            let inlet = FrameInlet::create(&node, &sub_name).map_err(|e| e.to_string())?;
+            let inlet = FrameInlet::create(&node, &sub_name, &FRAMES).map_err(|e| e.to_string())?;
             let ws = WaitSetBuilder::new()
                 .signal_handling_mode(SignalHandlingMode::Disabled)
                 .create::<Ipc>()
@@ -395,7 +395,7 @@ pub fn bench_frame_hop(sizes: &[(u32, u32)], count: usize) -> Result<Vec<HopResu
         });
         let (node, _) = open_node(&format!("hop-{}-{k}/tx", std::process::id()), None).map_err(|e| e.to_string())?;
         let bytes = w as usize * h as usize * 3;
-        let outlet = FrameOutlet::create(&node, &name, bytes).map_err(|e| e.to_string())?;
+        let outlet = FrameOutlet::create(&node, &name, &FRAMES, bytes).map_err(|e| e.to_string())?;
         let _ = rx.recv_timeout(Duration::from_secs(5));
         std::thread::sleep(Duration::from_millis(50));
         for seq in 0..count as u64 + 5 {

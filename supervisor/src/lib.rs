@@ -223,103 +223,87 @@ fn status_line(stages: &[Supervised]) -> String {
     s
 }
 
-/// `pipetrack up`: runs the stages until SIGINT or SIGTERM (rules in the
-/// crate documentation). Status lines go to `out`.
-///
-/// Errors: the configuration cannot be read or fails a stage's check (the
-/// message names the stage, file and key), a binary is missing, the fake
-/// leg controller or the iceoryx2 node cannot be created.
-pub fn up(opts: &UpOptions, out: &mut dyn Write) -> Result<(), String> {
-    quiet_iceoryx2();
-    let args = StageArgs {
-        config: opts.config.clone(),
-        sets: Vec::new(),
-        check: false,
-    };
-    let table = args.table().map_err(|e| e.to_string())?;
-    let origin = args.origin();
-    let cfg: SupervisorConfig = section_of(&table, "supervisor", &origin).map_err(|e| e.to_string())?;
-    cfg.validate().map_err(|e| format!("config `{origin}`: {e}"))?;
-    let topics = TopicsConfig::load(&args)?;
-    if let Some(p) = &opts.config {
-        let graph = pipetrack_common::stage::load_graph(p).map_err(|e| e.to_string())?;
-        if !graph.is_empty() {
-            pipetrack_common::stage::check_graph(&graph).map_err(|e| format!("config `{origin}`: {e}"))?;
+/// The four stages as supervised child processes: started with the same
+/// configuration file (plus per-stage `--set` overrides), restarted with
+/// backoff when they die, watched through their heartbeats, stopped on
+/// [`Fleet::stop`] or drop. [`up`] and the simulator (`pipetrack sim`) run
+/// one.
+pub struct Fleet {
+    stages: Vec<Supervised>,
+    config: Option<PathBuf>,
+    cfg: SupervisorConfig,
+    first_start: bool,
+}
+
+impl Fleet {
+    /// Checks every stage's configuration (`pipetrack-<stage> --check` with
+    /// `config` and `extra(stage)`), then prepares the four stages; the
+    /// first [`Fleet::poll`] starts them. Heartbeats are read through `node`
+    /// under `topics`.
+    ///
+    /// Errors: a stage binary is missing from `cfg`'s bin_dir, a stage's
+    /// check fails (its message names the file and key), a heartbeat topic
+    /// cannot be opened.
+    pub fn new(
+        node: &Node<Ipc>,
+        topics: &TopicsConfig,
+        cfg: &SupervisorConfig,
+        config: Option<PathBuf>,
+        extra: impl Fn(StageId) -> Vec<String>,
+    ) -> Result<Fleet, String> {
+        let bin_dir = cfg.bin_dir()?;
+        if !cfg.log_dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(&cfg.log_dir)
+                .map_err(|e| format!("cannot create {}: {e}", cfg.log_dir.display()))?;
         }
-    }
-    let fake_cfg: pipetrack_fakelegs::FakeLegsConfig =
-        section_of(&table, "fake_legs", &origin).map_err(|e| e.to_string())?;
-    let bin_dir = cfg.bin_dir()?;
-    if !cfg.log_dir.as_os_str().is_empty() {
-        std::fs::create_dir_all(&cfg.log_dir).map_err(|e| format!("cannot create {}: {e}", cfg.log_dir.display()))?;
-    }
-
-    // Check every stage's configuration before starting anything.
-    for stage in StageId::ALL {
-        let bin = bin_dir.join(format!("pipetrack-{}", stage.name()));
-        if !bin.exists() {
-            return Err(format!(
-                "stage binary {} not found (set [supervisor] bin_dir)",
-                bin.display()
-            ));
+        let mut stages = Vec::new();
+        for stage in StageId::ALL {
+            let bin = bin_dir.join(format!("pipetrack-{}", stage.name()));
+            if !bin.exists() {
+                return Err(format!(
+                    "stage binary {} not found (build it with `cargo build --release --workspace --bins`, or set [supervisor] bin_dir)",
+                    bin.display()
+                ));
+            }
+            let extra = extra(stage);
+            check_stage(&bin, &stage_args(&config, &extra))?;
+            let heartbeat =
+                Inlet::<Heartbeat>::create(node, &topics::heartbeat_service_name(&topics.prefix, stage), &HEARTBEAT)
+                    .map_err(|e| e.to_string())?;
+            stages.push(Supervised {
+                stage,
+                bin,
+                extra,
+                child: None,
+                started: Instant::now(),
+                restart_at: Some(Instant::now()),
+                backoff: Backoff::new(
+                    Duration::from_millis(cfg.restart_min_ms),
+                    Duration::from_millis(cfg.restart_max_ms),
+                ),
+                restarts: 0,
+                heartbeat,
+                last_hb: None,
+            });
         }
-        check_stage(&bin, &stage_args(&opts.config, &[]))?;
+        Ok(Fleet {
+            stages,
+            config,
+            cfg: cfg.clone(),
+            first_start: true,
+        })
     }
 
-    let fake = if cfg.fake_legs {
-        let (handle, path) = pipetrack_fakelegs::spawn_on_pty(fake_cfg).map_err(|e| format!("fake legs: {e}"))?;
-        info!("fake leg controller on {path}");
-        Some((handle, path))
-    } else {
-        None
-    };
-
-    let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
-    let (node, cleanup) =
-        open_node(&topics::node_name(&topics.prefix, "supervisor"), iox.as_ref()).map_err(|e| e.to_string())?;
-    if cleanup.removed > 0 {
-        info!("removed the resources of {} dead node(s)", cleanup.removed);
-    }
-    let mut stages = Vec::new();
-    for stage in StageId::ALL {
-        let extra = match (&fake, stage) {
-            (Some((_, path)), StageId::Motion) => vec!["--set".to_string(), format!("motion.link.port={path:?}")],
-            _ => Vec::new(),
-        };
-        let heartbeat = Inlet::<Heartbeat>::create(
-            &node,
-            &topics::heartbeat_service_name(&topics.prefix, stage),
-            &HEARTBEAT,
-        )
-        .map_err(|e| e.to_string())?;
-        stages.push(Supervised {
-            stage,
-            bin: bin_dir.join(format!("pipetrack-{}", stage.name())),
-            extra,
-            child: None,
-            started: Instant::now(),
-            restart_at: Some(Instant::now()),
-            backoff: Backoff::new(
-                Duration::from_millis(cfg.restart_min_ms),
-                Duration::from_millis(cfg.restart_max_ms),
-            ),
-            restarts: 0,
-            heartbeat,
-            last_hb: None,
-        });
-    }
-
-    let show_every = Duration::from_millis(cfg.show_every_ms);
-    let mut next_show = Instant::now() + show_every;
-    let mut first_start = true;
-    while node.wait(Duration::from_millis(10)).is_ok() {
+    /// Reaps dead stages (a line to `out` for each, restart scheduled after
+    /// the backoff), starts those whose restart is due, and takes each
+    /// stage's newest heartbeat. Call it every few milliseconds.
+    pub fn poll(&mut self, out: &mut dyn Write) {
         let now = Instant::now();
-        for s in stages.iter_mut() {
-            // Reap a dead child and schedule its restart.
+        for s in self.stages.iter_mut() {
             if let Some(child) = s.child.as_mut() {
                 if let Ok(Some(status)) = child.try_wait() {
                     let ran = now.duration_since(s.started);
-                    if ran.as_secs_f64() >= cfg.stable_after_s {
+                    if ran.as_secs_f64() >= self.cfg.stable_after_s {
                         s.backoff.reset();
                     }
                     let delay = s.backoff.next_delay();
@@ -331,7 +315,7 @@ pub fn up(opts: &UpOptions, out: &mut dyn Write) -> Result<(), String> {
                     );
                     let _ = writeln!(
                         out,
-                        "pipetrack up: {} exited ({status}); restart in {} ms",
+                        "pipetrack: stage {} exited ({status}); restart in {} ms",
                         s.stage.name(),
                         delay.as_millis()
                     );
@@ -341,9 +325,9 @@ pub fn up(opts: &UpOptions, out: &mut dyn Write) -> Result<(), String> {
                 }
             }
             if s.child.is_none() && s.restart_at.is_some_and(|t| now >= t) {
-                match spawn(s, &opts.config, &cfg.log_dir) {
+                match spawn(s, &self.config, &self.cfg.log_dir) {
                     Ok(c) => {
-                        if !first_start {
+                        if !self.first_start {
                             s.restarts += 1;
                         }
                         info!("started {} (pid {})", s.stage.name(), c.id());
@@ -370,39 +354,133 @@ pub fn up(opts: &UpOptions, out: &mut dyn Write) -> Result<(), String> {
             }
             s.heartbeat.drain_events();
         }
-        first_start = false;
+        self.first_start = false;
+    }
+
+    /// Every stage runs and has sent a heartbeat (its ports exist).
+    pub fn all_up(&self) -> bool {
+        self.stages.iter().all(|s| s.child.is_some() && s.last_hb.is_some())
+    }
+
+    /// Restarts so far, all stages together.
+    pub fn restarts(&self) -> u32 {
+        self.stages.iter().map(|s| s.restarts).sum()
+    }
+
+    /// The pid of `stage`'s running process.
+    pub fn pid(&self, stage: StageId) -> Option<u32> {
+        self.stages
+            .iter()
+            .find(|s| s.stage == stage)
+            .and_then(|s| s.child.as_ref())
+            .map(Child::id)
+    }
+
+    /// One line: each stage's state and rate (`capture running 30.0 Hz | …`).
+    pub fn status_line(&self) -> String {
+        status_line(&self.stages)
+    }
+
+    /// Stops every stage: SIGTERM, then SIGKILL after `stop_timeout_ms`.
+    /// Idempotent; also done on drop.
+    pub fn stop(&mut self) {
+        for s in self.stages.iter() {
+            if let Some(c) = &s.child {
+                signal(c, libc::SIGTERM);
+            }
+        }
+        let deadline = Instant::now() + Duration::from_millis(self.cfg.stop_timeout_ms);
+        for s in self.stages.iter_mut() {
+            if let Some(mut c) = s.child.take() {
+                loop {
+                    match c.try_wait() {
+                        Ok(Some(_)) => break,
+                        Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
+                        _ => {
+                            warn!("stage {} did not stop in time; killing it", s.stage.name());
+                            let _ = c.kill();
+                            let _ = c.wait();
+                            break;
+                        }
+                    }
+                }
+            }
+            s.restart_at = None;
+        }
+    }
+}
+
+impl Drop for Fleet {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// `pipetrack up`: runs the stages until SIGINT or SIGTERM (rules in the
+/// crate documentation). Status lines go to `out`.
+///
+/// Errors: the configuration cannot be read or fails a stage's check (the
+/// message names the stage, file and key), a binary is missing, the fake
+/// leg controller or the iceoryx2 node cannot be created.
+pub fn up(opts: &UpOptions, out: &mut dyn Write) -> Result<(), String> {
+    quiet_iceoryx2();
+    let args = StageArgs {
+        config: opts.config.clone(),
+        sets: Vec::new(),
+        check: false,
+    };
+    let table = args.table().map_err(|e| e.to_string())?;
+    let origin = args.origin();
+    let cfg: SupervisorConfig = section_of(&table, "supervisor", &origin).map_err(|e| e.to_string())?;
+    cfg.validate().map_err(|e| format!("config `{origin}`: {e}"))?;
+    let topics = TopicsConfig::load(&args)?;
+    if let Some(p) = &opts.config {
+        let graph = pipetrack_common::stage::load_graph(p).map_err(|e| e.to_string())?;
+        if !graph.is_empty() {
+            pipetrack_common::stage::check_graph(&graph).map_err(|e| format!("config `{origin}`: {e}"))?;
+        }
+    }
+    let fake_cfg: pipetrack_fakelegs::FakeLegsConfig =
+        section_of(&table, "fake_legs", &origin).map_err(|e| e.to_string())?;
+    let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
+    let (node, cleanup) =
+        open_node(&topics::node_name(&topics.prefix, "supervisor"), iox.as_ref()).map_err(|e| e.to_string())?;
+    if cleanup.removed > 0 {
+        info!("removed the resources of {} dead node(s)", cleanup.removed);
+    }
+
+    // The fake controller's port is known only once it runs; the checks
+    // run with a placeholder (motion does not open its port on --check).
+    let fake = if cfg.fake_legs {
+        let (handle, path) = pipetrack_fakelegs::spawn_on_pty(fake_cfg).map_err(|e| format!("fake legs: {e}"))?;
+        info!("fake leg controller on {path}");
+        Some((handle, path))
+    } else {
+        None
+    };
+    let port = fake.as_ref().map(|(_, p)| p.clone());
+    let mut fleet = Fleet::new(&node, &topics, &cfg, opts.config.clone(), |stage| {
+        match (&port, stage) {
+            (Some(path), StageId::Motion) => vec!["--set".to_string(), format!("motion.link.port={path:?}")],
+            _ => Vec::new(),
+        }
+    })?;
+
+    let show_every = Duration::from_millis(cfg.show_every_ms);
+    let mut next_show = Instant::now() + show_every;
+    while node.wait(Duration::from_millis(10)).is_ok() {
+        fleet.poll(out);
+        let now = Instant::now();
         if !show_every.is_zero() && now >= next_show {
-            let _ = writeln!(out, "{}", status_line(&stages));
+            let _ = writeln!(out, "{}", fleet.status_line());
             let _ = out.flush();
             next_show = now + show_every;
         }
     }
 
-    // Stop: SIGTERM everyone, wait, SIGKILL the rest.
     let _ = writeln!(out, "pipetrack up: stopping");
-    for s in stages.iter() {
-        if let Some(c) = &s.child {
-            signal(c, libc::SIGTERM);
-        }
-    }
-    let deadline = Instant::now() + Duration::from_millis(cfg.stop_timeout_ms);
-    for s in stages.iter_mut() {
-        if let Some(mut c) = s.child.take() {
-            loop {
-                match c.try_wait() {
-                    Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
-                    _ => {
-                        warn!("stage {} did not stop in time; killing it", s.stage.name());
-                        let _ = c.kill();
-                        let _ = c.wait();
-                        break;
-                    }
-                }
-            }
-        }
-    }
-    drop(stages);
+    fleet.stop();
+    drop(fleet);
     // Whatever a killed stage left behind.
     let _ = node.try_cleanup_dead_nodes();
     if let Some((handle, _)) = fake {

@@ -2,12 +2,8 @@
 //! fake camera (synthetic source) and the fake leg controller (on a pseudo
 //! terminal inside the supervisor).
 //!
-//! How the binaries are found: a test binary of this package lives in
-//! `target/<profile>/deps/`; the stage binaries of the other packages are
-//! in `target/<profile>/`. `cargo test --workspace` has built them already;
-//! for `cargo test -p pipetrack-tests` the first test runs
-//! `cargo build --bins -p …` for them once (same profile, same target
-//! directory — a no-op when they are fresh).
+//! The binaries are found (and built if needed) by
+//! [`pipetrack_tests::stage_bin_dir`].
 //!
 //! Each test: writes a config with its own iceoryx2 prefix (so tests run in
 //! parallel), starts `pipetrack-supervisor up` in a new process group, and
@@ -18,7 +14,6 @@
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use pipetrack_capture::config::SyntheticConfig;
@@ -30,36 +25,9 @@ use pipetrack_common::topics::{
 };
 use pipetrack_common::{CameraModel, MotionCommand, MotionMode, TrackState, TrackStatus};
 
-/// `target/<profile>`, after making sure the binaries there are built.
+/// `target/<profile>`, with the stage binaries built.
 fn bin_dir() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let exe = std::env::current_exe().expect("current exe");
-        let dir = exe
-            .parent()
-            .and_then(Path::parent)
-            .expect("target/<profile>")
-            .to_path_buf();
-        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-        cmd.args(["build", "--bins", "--quiet"]);
-        for p in [
-            "pipetrack-capture",
-            "pipetrack-vision",
-            "pipetrack-tracker",
-            "pipetrack-motion",
-            "pipetrack-supervisor",
-        ] {
-            cmd.args(["-p", p]);
-        }
-        if dir.file_name().is_some_and(|n| n == "release") {
-            cmd.arg("--release");
-        }
-        let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../Cargo.toml");
-        cmd.arg("--manifest-path").arg(manifest);
-        let status = cmd.status().expect("run cargo build");
-        assert!(status.success(), "building the stage binaries failed");
-        dir
-    })
+    pipetrack_tests::stage_bin_dir()
 }
 
 /// A unique prefix for this test.

@@ -19,6 +19,9 @@ pub enum SourceKind {
     Folder,
     /// A V4L2 device (cargo feature `camera`).
     Camera,
+    /// The simulator's camera (`pipetrack sim`): frames rendered by the
+    /// simulator on the `sim_camera` topic.
+    Simulator,
 }
 
 /// Capture settings. Every field has a default; unknown keys are rejected.
@@ -36,6 +39,8 @@ pub struct CaptureConfig {
     pub folder: FolderConfig,
     /// The V4L2 camera.
     pub camera: CameraConfig,
+    /// The simulator's camera.
+    pub simulator: SimulatorConfig,
 }
 
 impl Default for CaptureConfig {
@@ -46,6 +51,27 @@ impl Default for CaptureConfig {
             synthetic: SyntheticConfig::default(),
             folder: FolderConfig::default(),
             camera: CameraConfig::default(),
+            simulator: SimulatorConfig::default(),
+        }
+    }
+}
+
+/// The simulator's camera: the largest frame it renders (sizes the frame
+/// publisher's shared memory; larger frames are rejected, counted as invalid).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulatorConfig {
+    /// Largest frame width, px (16–8192). Default 640.
+    pub width: u32,
+    /// Largest frame height, px (16–8192). Default 480.
+    pub height: u32,
+}
+
+impl Default for SimulatorConfig {
+    fn default() -> Self {
+        SimulatorConfig {
+            width: 640,
+            height: 480,
         }
     }
 }
@@ -176,6 +202,13 @@ impl CaptureConfig {
             return Err(InvalidConfig::new(
                 "capture.synthetic.angle_amplitude_deg",
                 "must be below 80 degrees (and the offset finite)",
+            ));
+        }
+        let m = &self.simulator;
+        if !(16..=8192).contains(&m.width) || !(16..=8192).contains(&m.height) {
+            return Err(InvalidConfig::new(
+                "capture.simulator.width/height",
+                "must be 16..=8192",
             ));
         }
         let c = &self.camera;

@@ -7,6 +7,8 @@
 //! - [`folder`]: a folder of images at a rate, and [`folder::load_image`].
 //! - `v4l2` (cargo feature `camera`): a V4L2 device, mmap streaming,
 //!   reopened with backoff when it disappears.
+//! - [`simulator`]: the simulator's camera (`pipetrack sim`): frames from
+//!   the `sim_camera` topic.
 //! - [`convert`]: YUYV, MJPEG, RGB24, BGR24, GRAY8 → RGB8 into a caller
 //!   buffer (the loaned shared-memory sample).
 //! - [`config`]: the `[capture]` section.
@@ -22,21 +24,35 @@
 pub mod config;
 pub mod convert;
 pub mod folder;
+pub mod simulator;
 pub mod source;
 pub mod synth;
 pub mod synthetic;
 #[cfg(feature = "camera")]
 pub mod v4l2;
 
+use pipetrack_common::iceoryx2::node::Node;
+use pipetrack_common::ipc::Ipc;
+
 pub use config::{CaptureConfig, SourceKind};
 pub use source::{FrameSource, SourceError};
 
-/// Opens the source `cfg` selects.
+/// Opens the source `cfg` selects. The simulator's camera subscribes through
+/// `node` to `sim_service` (`<prefix>/sim_camera`); the other sources ignore both.
 ///
 /// Errors ([`SourceError::Fatal`]): the folder or device cannot be opened,
 /// or `camera` was chosen in a build without the `camera` feature.
-pub fn open_source(cfg: &CaptureConfig) -> Result<Box<dyn FrameSource>, SourceError> {
+pub fn open_source(
+    cfg: &CaptureConfig,
+    node: &Node<Ipc>,
+    sim_service: &str,
+) -> Result<Box<dyn FrameSource>, SourceError> {
     match cfg.source {
+        SourceKind::Simulator => Ok(Box::new(simulator::SimulatorSource::open(
+            node,
+            sim_service,
+            &cfg.simulator,
+        )?)),
         SourceKind::Synthetic => Ok(Box::new(synthetic::SyntheticSource::new(&cfg.synthetic, cfg.fps))),
         SourceKind::Folder => Ok(Box::new(folder::FolderSource::open(&cfg.folder, cfg.fps)?)),
         #[cfg(feature = "camera")]

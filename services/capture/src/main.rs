@@ -5,6 +5,8 @@
 //! loan → convert into the sample → send + notify. A lost source is
 //! reopened with backoff (`[capture.camera] reopen_*_ms`); the heartbeat
 //! shows Degraded meanwhile and the gap is logged when frames flow again.
+//! With `source = "simulator"` the frames come from `pipetrack sim` on the
+//! `sim_camera` topic.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -13,7 +15,7 @@ use pipetrack_capture::source::reopen_with_backoff;
 use pipetrack_capture::{open_source, CaptureConfig, SourceError};
 use pipetrack_common::ipc::{monotonic_ns, open_node, FrameOutlet};
 use pipetrack_common::stage::{init_tracing, Backoff, Beat, StageArgs, Systemd, TopicsConfig};
-use pipetrack_common::topics::{node_name, FrameHeader, SkipReason, StageId, FRAMES};
+use pipetrack_common::topics::{node_name, FrameHeader, SkipReason, StageId, FRAMES, SIM_CAMERA};
 use tracing::{error, info, warn};
 
 fn main() -> ExitCode {
@@ -46,8 +48,6 @@ fn run(args: &StageArgs) -> Result<(), String> {
         println!("pipetrack-capture: config ok");
         return Ok(());
     }
-    let mut source = open_source(&cfg).map_err(|e| e.to_string())?;
-
     let (node, cleanup) = open_node(&node_name(&topics.prefix, "capture"), iox.as_ref()).map_err(|e| e.to_string())?;
     if cleanup.removed + cleanup.failed > 0 {
         info!(
@@ -55,8 +55,9 @@ fn run(args: &StageArgs) -> Result<(), String> {
             cleanup.removed, cleanup.failed
         );
     }
-    let outlet =
-        FrameOutlet::create(&node, &topics.service(&FRAMES), source.max_frame_bytes()).map_err(|e| e.to_string())?;
+    let mut source = open_source(&cfg, &node, &topics.service(&SIM_CAMERA)).map_err(|e| e.to_string())?;
+    let outlet = FrameOutlet::create(&node, &topics.service(&FRAMES), &FRAMES, source.max_frame_bytes())
+        .map_err(|e| e.to_string())?;
     let mut beat =
         Beat::create(&node, &topics.prefix, StageId::Capture, topics.heartbeat()).map_err(|e| e.to_string())?;
     let mut systemd = Systemd::new();

@@ -54,7 +54,7 @@ fn run(args: &StageArgs) -> Result<(), String> {
         );
     }
     let e = |e: pipetrack_common::ipc::IpcError| e.to_string();
-    let frames = FrameInlet::create(&node, &topics.service(&FRAMES)).map_err(e)?;
+    let frames = FrameInlet::create(&node, &topics.service(&FRAMES), &FRAMES).map_err(e)?;
     let hints = Inlet::<SearchHint>::create(&node, &topics.service(&HINT), &HINT).map_err(e)?;
     let out = Outlet::<Detection>::create(&node, &topics.service(&DETECTIONS), &DETECTIONS).map_err(e)?;
     let mut beat = Beat::create(&node, &topics.prefix, StageId::Vision, topics.heartbeat()).map_err(e)?;

@@ -1,0 +1,103 @@
+//! The closed-loop simulator with the four stage processes (`pipetrack
+//! sim --fast`): the default scenario (the source study's pool, a straight
+//! pipe, still water) and the pool with a 0.05 m/s cross current, each
+//! asserted against the figures the project promises (README, "Simulator").
+//!
+//! Each run uses its own topic prefix and work directory, so the two run in
+//! parallel with each other and with the system tests. The supervisor
+//! inside [`run_live`] stops every stage it started when the run ends, also
+//! when it fails (the `Fleet` is dropped on every path, its children also
+//! get `PR_SET_PDEATHSIG`, so a panicking test takes them down too).
+
+use std::time::Duration;
+
+use pipetrack_sim::{run_live, LiveOptions, LiveReport, Pacing, Scenario};
+
+fn run(file: &str) -> LiveReport {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../sim/scenarios")
+        .join(file);
+    let sc = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let work_dir = std::env::temp_dir().join(format!("pipetrack-simtest-{}-{}", std::process::id(), sc.name));
+    let opts = LiveOptions {
+        pacing: Pacing::Fast,
+        bin_dir: Some(pipetrack_tests::stage_bin_dir().to_path_buf()),
+        work_dir: work_dir.clone(),
+        keep_trace: false,
+        frame_timeout: Duration::from_secs(5),
+        ..LiveOptions::default()
+    };
+    let r = run_live(&sc, &opts, &mut std::io::stderr(), &mut |_, _| {});
+    let r = match r {
+        Ok(r) => r,
+        Err(e) => {
+            print_logs(&work_dir);
+            panic!("{e}");
+        }
+    };
+    eprintln!("{}", r.to_json());
+    eprint!("{}", pipetrack_sim::format_table(std::slice::from_ref(&r.run)));
+    if !r.run.completed {
+        print_logs(&work_dir);
+    }
+    let _ = std::fs::remove_dir_all(&work_dir);
+    r
+}
+
+fn print_logs(dir: &std::path::Path) {
+    if let Ok(entries) = std::fs::read_dir(dir.join("logs")) {
+        for e in entries.flatten() {
+            let text = std::fs::read_to_string(e.path()).unwrap_or_default();
+            let tail: Vec<&str> = text.lines().rev().take(20).collect();
+            eprintln!("--- {} (last lines)", e.path().display());
+            for l in tail.iter().rev() {
+                eprintln!("{l}");
+            }
+        }
+    }
+}
+
+/// Every frame went through the four processes and came back as a command
+/// over the serial link.
+fn assert_the_loop_was_closed(r: &LiveReport) {
+    assert!(r.run.frames > 100, "{} frames", r.run.frames);
+    assert_eq!(r.live.frames_published, r.run.frames);
+    assert_eq!(r.live.frames_without_command, 0, "frames lost in the stages");
+    assert_eq!(r.live.stage_restarts, 0);
+    assert!(
+        r.live.setpoints_received >= r.run.frames,
+        "{} setpoints for {} frames",
+        r.live.setpoints_received,
+        r.run.frames
+    );
+    assert_eq!(r.live.leg_link_bad_frames, 0);
+}
+
+#[test]
+fn default_pool_still_water_is_followed_to_the_end() {
+    let r = run("pool-straight.toml");
+    assert_the_loop_was_closed(&r);
+    assert!(r.run.completed, "did not reach the far end");
+    assert!(
+        r.run.cross_track_rms_m <= 0.03,
+        "cross-track RMS {}",
+        r.run.cross_track_rms_m
+    );
+    assert!(r.run.heading_rms_deg <= 3.0, "heading RMS {}", r.run.heading_rms_deg);
+    assert_eq!(r.run.lost_events, 0);
+    assert!(r.run.detection_hit_rate >= 0.95, "{}", r.run.detection_hit_rate);
+    assert!(r.run.distance_along_pipe_m >= 1.9, "{}", r.run.distance_along_pipe_m);
+}
+
+#[test]
+fn pool_with_a_cross_current_is_followed_to_the_end() {
+    let r = run("pool-current.toml");
+    assert_the_loop_was_closed(&r);
+    assert!(r.run.completed, "did not reach the far end");
+    assert!(
+        r.run.cross_track_rms_m <= 0.05,
+        "cross-track RMS {}",
+        r.run.cross_track_rms_m
+    );
+    assert_eq!(r.run.lost_events, 0);
+}
