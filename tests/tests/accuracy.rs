@@ -35,7 +35,8 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 74.1 % hits, 15.6 % false (7 of 45).
+    // Measured when this floor was set: 74.1 % hits, 15.6 % false (7 of 45);
+    // with the walk along bending pipes 73.7 % (one medium frame more missed).
     assert!(r.hit_rate >= 0.72, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.18, "robust false detections {:.3}", r.false_rate);
     // Level by level (measured: easy 96.9 % / 0 %, medium 87.5 % / 9.1 %).

@@ -24,9 +24,10 @@
 //!    no partner; ripples and stripes are scored down by the runner-up ratio
 //!    and by the missing cross-shading of a flat stripe.
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
-//!    middle row, so a gently curved pipe is measured by its tangent there,
-//!    and the convention's angle, offset and width are measured at full
-//!    resolution.
+//!    middle row, so a gently curved pipe is measured by its tangent there;
+//!    when the straight part of a bending pipe ends short of the middle row,
+//!    both edges are followed along the bend to it (`Pass::walk`). The
+//!    convention's angle, offset and width are measured at full resolution.
 //!
 //! A search hint from the tracker (expected angle and offset with windows)
 //! makes the candidates inside the window win when they verify; otherwise the
@@ -93,6 +94,10 @@ pub struct RobustParams {
     /// Rows around the middle row used to refine the edges, as a fraction of
     /// the frame height (each side).
     pub refine_band: f32,
+    /// A curved pipe's edges are followed when their straight part ends
+    /// farther than this from the middle row, and its tangent is fitted
+    /// within it, as a fraction of the frame height (each side).
+    pub walk_band: f32,
 }
 
 impl Default for RobustParams {
@@ -115,6 +120,7 @@ impl Default for RobustParams {
             grid_penalty: 0.5,
             min_confidence: 0.45,
             refine_band: 0.3,
+            walk_band: 0.06,
         }
     }
 }
@@ -142,6 +148,9 @@ pub struct Candidate {
     pub shading: f32,
     /// Whether both edges run along a tile grid seen in the frame.
     pub grid_aligned: bool,
+    /// Rows (centred, half resolution, top first) of the longest stretch of
+    /// good stations along the axis (single failing stations bridged).
+    pub good_rows: [f32; 2],
     /// Whether the pair lies in the search hint's window.
     pub in_hint: bool,
     /// Ranking score (not saturating): good fraction × contrast × √coverage.
@@ -571,6 +580,8 @@ impl Pass {
         let mut valid = 0usize;
         let mut good = 0usize;
         let mut contrasts = [0f32; STATIONS];
+        // The longest run of good stations (one failing station bridged).
+        let (mut run, mut best_run) = (None::<(usize, usize)>, None::<(usize, usize)>);
         let mut profile = [0f32; 9];
         let mut profiled = 0usize;
         for s in 0..STATIONS {
@@ -619,6 +630,15 @@ impl Pass {
             valid += 1;
             if cmin >= params.min_contrast {
                 good += 1;
+                run = match run {
+                    Some((a, b)) if s <= b + 2 => Some((a, s)),
+                    _ => Some((s, s)),
+                };
+                if let Some((a, b)) = run {
+                    if best_run.is_none_or(|(x, y)| b - a > y - x) {
+                        best_run = Some((a, b));
+                    }
+                }
             }
             if cmin >= params.min_contrast {
                 // Cross profile over the whole interior, rims included.
@@ -654,6 +674,14 @@ impl Pass {
         }
         // Contrast where the pipe shows: the 70th percentile over the
         // stations (a pipe buried over half its length still shows).
+        c.good_rows = match best_run {
+            Some((a, b)) => {
+                let y_at = |st: usize, half: f32| mid.1 + (-reach + (st as f32 + 0.5 + half) * spacing) * dy;
+                let (ya, yb) = (y_at(a, -0.5), y_at(b, 0.5));
+                [ya.min(yb), ya.max(yb)]
+            }
+            None => [0.0, 0.0],
+        };
         let cs = &mut contrasts[..valid];
         cs.sort_unstable_by(f32::total_cmp);
         c.contrast = cs[(valid * 7) / 10];
@@ -712,10 +740,38 @@ impl Pass {
         let (w, h) = (self.smooth.width(), self.smooth.height());
         let band = params.refine_band * h as f32;
         let mut edges_full = [[0f64; 4]; 2];
+        let mut fitted = [c.left, c.right];
         for (k, line) in [c.left, c.right].iter().enumerate() {
             let rising = (c.sign > 0.0) == (k == 0);
-            let fitted = self.refit(line, rising, band, w, h).unwrap_or(*line);
-            let seg = self.support_extent(&fitted, rising, w, h);
+            fitted[k] = self.refit(line, rising, band, w, h).unwrap_or(*line);
+        }
+        // A curved pipe: follow both edges from their support to the middle
+        // row; keep the walk only when the two tangents stay a pair.
+        let walk_band = params.walk_band * h as f32;
+        let [top, bottom] = c.good_rows;
+        let walked = if top > walk_band || bottom < -walk_band {
+            self.walk_band(params, c, walk_band)
+        } else {
+            None
+        };
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        for (k, line) in fitted.iter().enumerate() {
+            let rising = (c.sign > 0.0) == (k == 0);
+            let seg = match walked {
+                // The bend's axis at the middle row, the edges half its width
+                // to either side, drawn over the band rows.
+                Some(WalkedAxis {
+                    point: (px, py),
+                    up: (dx, dy),
+                    width: wd,
+                }) => {
+                    let side = if k == 0 { -0.5 } else { 0.5 } * wd;
+                    let (ex, ey) = (px + cx - dy * side, py + cy + dx * side);
+                    let reach = 2.0 * walk_band / dy.abs().max(0.2);
+                    [ex - reach * dx, ey - reach * dy, ex + reach * dx, ey + reach * dy]
+                }
+                None => self.support_extent(line, rising, w, h),
+            };
             // Half-resolution pixel i covers full-resolution pixels 2i and 2i+1: centre 2i + 0.5.
             edges_full[k] = seg.map(|v| v as f64 * 2.0 + 0.5);
         }
@@ -768,6 +824,139 @@ impl Pass {
         out
     }
 
+    /// Follows a bending pipe from the stretch of candidate `c` verified over
+    /// the centred rows `c.good_rows` to the middle row, along the band
+    /// itself, and returns its axis there as a point and an upward unit
+    /// direction (centred half-resolution coordinates) with its width;
+    /// `None` when the band is lost before the middle row or the pair is
+    /// nearly horizontal.
+    ///
+    /// Rules: the walk starts on the axis at the end of the verified
+    /// stretch nearest the middle row, heading toward it, with the pair's
+    /// width (kept: the reported width is the verified stretch's). Each step advances [`WALK_STEP`] px along the current
+    /// direction and looks across it, up to 0.6 widths either side, for the
+    /// centre where a band of the current width differs most from both of its
+    /// flanks in the pair's sense (the interior is the middle 70 % of the
+    /// band, each flank 3 px to 3 px + 40 % of the width beyond its edge, as
+    /// in the verification). A centre whose contrast reaches `min_contrast`
+    /// and [`WALK_CONTRAST`] times the candidate's contrast is accepted; up to [`WALK_MAX_MISSES`] failing steps in
+    /// a row are bridged on the extrapolated line. The direction is the
+    /// total-least-squares fit through the last [`WALK_SPAN`] accepted
+    /// centres. The walk ends `band` rows past the middle row (at most 256
+    /// steps); the axis there is the fit through the accepted centres within
+    /// `band` rows of the middle row (at least 3).
+    fn walk_band(&self, params: &RobustParams, c: &Candidate, band: f32) -> Option<WalkedAxis> {
+        let img = &self.smooth;
+        let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let sample = |x: f32, y: f32| -> Option<f32> {
+            let (xi, yi) = ((x + cx).round(), (y + cy).round());
+            (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
+        };
+        let axis_angle = mean_angle(c.left.angle, c.right.angle).to_radians();
+        // "Up along the axis", as in the verification.
+        let (ux, uy) = (axis_angle.sin(), -axis_angle.cos());
+        if uy.abs() < 0.2 {
+            return None;
+        }
+        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let mid = (
+            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
+            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
+        );
+        let [top, bottom] = c.good_rows;
+        let (start_y, down) = if bottom < 0.0 { (bottom, true) } else { (top, false) };
+        let t0 = (start_y - mid.1) / uy;
+        let mut centre = (mid.0 + t0 * ux, mid.1 + t0 * uy);
+        // Walking toward the middle row: down (+y) from above it, up from below.
+        let mut dir = if down == (uy > 0.0) { (ux, uy) } else { (-ux, -uy) };
+        let width = pair_width(&c.left, &c.right).abs();
+        if width < 2.0 {
+            return None;
+        }
+        // Contrast of a band of width `wd` centred `u` across from `p`.
+        let contrast = |p: (f32, f32), m: (f32, f32), u: f32, wd: f32| -> Option<f32> {
+            let at = |v: f32| sample(p.0 + v * m.0, p.1 + v * m.1);
+            let mut inner = 0.0;
+            for k in 0..5 {
+                inner += at(u + (-0.35 + 0.175 * k as f32) * wd)?;
+            }
+            inner /= 5.0;
+            let far = 0.4 * wd;
+            let flank = |dirn: f32| -> Option<f32> {
+                let edge = u + dirn * wd / 2.0;
+                let mut sum = 0.0;
+                for k in 0..4 {
+                    sum += at(edge + dirn * (3.0 + far * k as f32 / 3.0))?;
+                }
+                Some(sum / 4.0)
+            };
+            let (l, r) = (flank(-1.0)?, flank(1.0)?);
+            Some((c.sign * (inner - l)).min(c.sign * (inner - r)))
+        };
+        // As strong as the verified stretch, within a factor: a walk that
+        // wanders off onto ripples or grout finds far less contrast.
+        let accept = params.min_contrast.max(WALK_CONTRAST * c.contrast);
+        let mut centres: [(f32, f32); 256] = [(0.0, 0.0); 256];
+        let mut n = 0usize;
+        let mut misses = 0usize;
+        for _ in 0..256 {
+            let p = (centre.0 + WALK_STEP * dir.0, centre.1 + WALK_STEP * dir.1);
+            if (down && p.1 > band) || (!down && p.1 < -band) {
+                break;
+            }
+            let m = (-dir.1, dir.0);
+            let reach = 0.6 * width;
+            let mut best = (f32::MIN, 0.0f32);
+            let mut u = -reach;
+            while u <= reach {
+                if let Some(v) = contrast(p, m, u, width) {
+                    if v > best.0 {
+                        best = (v, u);
+                    }
+                }
+                u += 1.0;
+            }
+            if best.0 < accept {
+                misses += 1;
+                if misses > WALK_MAX_MISSES {
+                    return None;
+                }
+                centre = p;
+                continue;
+            }
+            misses = 0;
+            centre = (p.0 + best.1 * m.0, p.1 + best.1 * m.1);
+            centres[n] = centre;
+            n += 1;
+            let from = n.saturating_sub(WALK_SPAN);
+            if n - from >= 3 {
+                if let Some((_, d)) = fit_axis(&centres[from..n]) {
+                    // Keep walking forward.
+                    dir = if d.0 * dir.0 + d.1 * dir.1 >= 0.0 {
+                        d
+                    } else {
+                        (-d.0, -d.1)
+                    };
+                }
+            }
+        }
+        // The centres near the middle row, compacted in place (no allocation).
+        let mut k = 0;
+        for i in 0..n {
+            if centres[i].1.abs() <= band {
+                centres[k] = centres[i];
+                k += 1;
+            }
+        }
+        if k < 3 {
+            return None;
+        }
+        let (point, d) = fit_axis(&centres[..k])?;
+        let up = if d.1 <= 0.0 { d } else { (-d.0, -d.1) };
+        Some(WalkedAxis { point, up, width })
+    }
+
     /// The part of `line` (half-res) covered by its supporting edge points,
     /// as a segment [x1, y1, x2, y2] in half-res pixel coordinates.
     fn support_extent(&self, line: &LineHalf, rising: bool, w: usize, h: usize) -> [f32; 4] {
@@ -797,6 +986,27 @@ impl Pass {
         ]
     }
 }
+
+/// A bending pipe's axis at the middle row, from `Pass::walk_band`
+/// (centred half-resolution coordinates).
+#[derive(Clone, Copy, Debug)]
+struct WalkedAxis {
+    /// A point on the axis near the middle row.
+    point: (f32, f32),
+    /// Unit direction along the axis, pointing up the image.
+    up: (f32, f32),
+    /// The band's width, pixels.
+    width: f32,
+}
+
+/// Step of the walk along a bending pipe (`Pass::walk_band`), half-resolution pixels.
+const WALK_STEP: f32 = 3.0;
+/// A walk's centre needs this fraction of the verified stretch's contrast.
+const WALK_CONTRAST: f32 = 0.5;
+/// Failing steps in a row the walk bridges before it gives up.
+const WALK_MAX_MISSES: usize = 3;
+/// The walk's direction is fitted through this many of its last centres.
+const WALK_SPAN: usize = 8;
 
 /// The angle (modulo 90°, in −90..0) of a tile grid in `proj`, if there is
 /// one.
@@ -971,6 +1181,30 @@ fn visible_length(line: &LineHalf, w: usize, h: usize) -> f32 {
         Some(s) => ((s[2] - s[0]).hypot(s[3] - s[1])) as f32,
         None => 0.0,
     }
+}
+
+/// Total-least-squares axis through points: their mean and the unit
+/// direction of the principal axis (sign arbitrary); `None` with fewer than
+/// 2 points or when they coincide.
+fn fit_axis(pts: &[(f32, f32)]) -> Option<((f32, f32), (f32, f32))> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f32;
+    let (mx, my) = pts.iter().fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
+    let (mx, my) = (mx / n, my / n);
+    let (mut sxx, mut sxy, mut syy) = (0f32, 0f32, 0f32);
+    for &(x, y) in pts {
+        let (u, v) = (x - mx, y - my);
+        sxx += u * u;
+        sxy += u * v;
+        syy += v * v;
+    }
+    if sxx + syy < 1e-6 {
+        return None;
+    }
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some(((mx, my), (theta.cos(), theta.sin())))
 }
 
 /// Total-least-squares line through centred points (x, y); `None` with fewer
