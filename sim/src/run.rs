@@ -228,9 +228,16 @@ fn wrap_deg(a: f64) -> f64 {
 ///
 /// Measured on the default scenario (in-process): cross-track RMS 3.4 → 1.9
 /// cm, heading RMS 14.5° → 2.0°.
+///
+/// A run is a mission: the robot searches from the first frame when the
+/// pipe is not in view (`search_at_start`), sweeping while it creeps forward
+/// at `search_surge_mps` 0.04 m/s so that the sweep covers new floor (a
+/// sweep in place only ever sees the same disc of floor).
 pub fn default_motion(sc: &Scenario) -> MotionConfig {
     let base = MotionConfig::default();
     MotionConfig {
+        search_at_start: true,
+        search_surge_mps: 0.04,
         follow_surge_mps: sc.robot.speed_m_s,
         mixer: sc.physics.legs.clone(),
         heading_pid: PidConfig {

@@ -43,6 +43,11 @@ pub struct MotionConfig {
     pub hold_s: f64,
     /// Time searching before giving up (stop), seconds. Default 20.
     pub search_s: f64,
+    /// Search for the pipe from the first frame when it is not in view
+    /// (a mission that starts beside the pipe) instead of waiting in Stop.
+    /// Default false: on the robot a stage start never moves the legs on
+    /// its own.
+    pub search_at_start: bool,
     /// Yaw rate of the search sweep, degrees per second. Default 25.
     pub search_yaw_rate_dps: f64,
     /// First sweep: turn this far toward the side the pipe was last seen, degrees. Default 30.
@@ -127,6 +132,7 @@ impl Default for MotionConfig {
             coast_grace_s: 0.25,
             hold_s: 1.5,
             search_s: 20.0,
+            search_at_start: false,
             search_yaw_rate_dps: 25.0,
             search_initial_amplitude_deg: 30.0,
             search_widen_deg: 30.0,

@@ -19,7 +19,9 @@ use crate::pid::Pid;
 ///   coasting within the grace the prediction is followed.
 /// - **Hold** → **Search** after `hold_s` in hold ("hold timed out").
 /// - **Search** → **Stop** after `search_s` searching ("search timed out").
-/// - **Stop** stays until the pipe is in view again. The machine starts in Stop.
+/// - **Stop** stays until the pipe is in view again. The machine starts in
+///   Stop; with `search_at_start` it enters **Search** on the first frame
+///   without the pipe in view ("search at start").
 ///
 /// Time in a mode is measured with the track states' timestamps from the
 /// frame that entered it; a transition happens on the first frame at which
@@ -231,6 +233,9 @@ impl Controller {
     fn next_mode(&self, track: &TrackState, usable: bool, now: u64) -> Option<(MotionMode, &'static str)> {
         if track.status == TrackStatus::Tracking && usable {
             return (self.mode != MotionMode::Follow).then_some((MotionMode::Follow, "pipe in view"));
+        }
+        if self.cfg.search_at_start && self.mode == MotionMode::Stop && self.reason == "start" {
+            return Some((MotionMode::Search, "search at start"));
         }
         let in_mode = now.saturating_sub(self.mode_since_ns) as f64 * 1e-9;
         match self.mode {

@@ -271,3 +271,54 @@ fn search_turns_toward_the_last_side_and_widens() {
         }
     }
 }
+
+#[test]
+fn search_at_start_searches_until_the_pipe_is_seen_then_follows() {
+    // Default: a fresh controller waits in Stop, legs neutral.
+    let mut d = Drive::new();
+    for _ in 0..50 {
+        assert_eq!(d.frame(TrackStatus::Lost, 0.0, 0.0).mode, MotionMode::Stop);
+    }
+    // With search_at_start it searches from the first frame…
+    let cfg = MotionConfig {
+        search_at_start: true,
+        search_surge_mps: 0.05,
+        ..MotionConfig::default()
+    };
+    let mut d = Drive::new();
+    d.ctl = Controller::new(cfg.clone(), CameraModel::default()).unwrap();
+    let first = d.frame(TrackStatus::Lost, 0.0, 0.0);
+    assert_eq!(first.mode, MotionMode::Search);
+    assert_eq!(d.ctl.reason(), "search at start");
+    let mut c = first;
+    for _ in 0..25 {
+        c = d.frame(TrackStatus::Acquiring, 0.0, 0.0);
+        assert_eq!(c.mode, MotionMode::Search);
+    }
+    assert!(
+        c.demand.yaw_rate_rps.abs() > 0.1 && c.demand.surge_mps > 0.0,
+        "{:?}",
+        c.demand
+    );
+    // …follows once the pipe is in view, and does not search again on its own.
+    assert_eq!(d.tracking(3, 0.0, 0.0).mode, MotionMode::Follow);
+    // …and times out into Stop as any search does.
+    let mut d = Drive::new();
+    d.ctl = Controller::new(cfg.clone(), CameraModel::default()).unwrap();
+    let mut stopped_at = None;
+    for k in 0..((cfg.search_s / DT) as usize + 5) {
+        if d.frame(TrackStatus::Lost, 0.0, 0.0).mode == MotionMode::Stop {
+            stopped_at = Some(k);
+            break;
+        }
+    }
+    let k = stopped_at.expect("the search timed out");
+    assert!(
+        (k as f64 * DT - cfg.search_s).abs() <= 2.0 * DT,
+        "stopped after {k} frames"
+    );
+    // Stop stays (the start's search is not repeated).
+    for _ in 0..50 {
+        assert_eq!(d.frame(TrackStatus::Lost, 0.0, 0.0).mode, MotionMode::Stop);
+    }
+}
