@@ -17,6 +17,8 @@ pub enum SourceKind {
     Synthetic,
     /// A folder of images played at `fps`.
     Folder,
+    /// A video file (`.y4m` or `.mjpeg`) played at `fps`.
+    Video,
     /// A V4L2 device (cargo feature `camera`).
     Camera,
     /// The simulator's camera (`pipetrack sim`): frames rendered by the
@@ -30,13 +32,15 @@ pub enum SourceKind {
 pub struct CaptureConfig {
     /// The source. Default synthetic.
     pub source: SourceKind,
-    /// Frames per second of the synthetic and folder sources (0.1–1000).
+    /// Frames per second of the synthetic, folder and video sources (0.1–1000).
     /// Default 30. A camera runs at the device's rate.
     pub fps: f64,
     /// The synthetic camera.
     pub synthetic: SyntheticConfig,
     /// The folder source.
     pub folder: FolderConfig,
+    /// The video-file source.
+    pub video: VideoConfig,
     /// The V4L2 camera.
     pub camera: CameraConfig,
     /// The simulator's camera.
@@ -50,6 +54,7 @@ impl Default for CaptureConfig {
             fps: 30.0,
             synthetic: SyntheticConfig::default(),
             folder: FolderConfig::default(),
+            video: VideoConfig::default(),
             camera: CameraConfig::default(),
             simulator: SimulatorConfig::default(),
         }
@@ -126,6 +131,25 @@ impl Default for FolderConfig {
     fn default() -> Self {
         FolderConfig {
             path: PathBuf::from("data/real"),
+            looped: true,
+        }
+    }
+}
+
+/// A video file played at `capture.fps` (see [`crate::video`] for the formats).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VideoConfig {
+    /// The file (`.y4m` or `.mjpeg`/`.mjpg`). Default `dive.y4m`.
+    pub path: PathBuf,
+    /// Start again after the last frame. Default true.
+    pub looped: bool,
+}
+
+impl Default for VideoConfig {
+    fn default() -> Self {
+        VideoConfig {
+            path: PathBuf::from("dive.y4m"),
             looped: true,
         }
     }

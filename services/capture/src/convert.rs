@@ -134,6 +134,86 @@ pub fn yuyv_to_rgb8(
     Ok(())
 }
 
+/// One pixel of BT.601 limited-range Y′CbCr → RGB, the formula of
+/// [`yuyv_to_rgb8`].
+#[inline(always)]
+fn yuv_pixel(y: u8, u: u8, v: u8, o: &mut [u8]) {
+    let c = KY * (y as i32 - 16);
+    let (du, dv) = (u as i32 - 128, v as i32 - 128);
+    o[0] = clamp_u8((c + KRV * dv + 128) >> 8);
+    o[1] = clamp_u8((c - KGU * du - KGV * dv + 128) >> 8);
+    o[2] = clamp_u8((c + KBU * du + 128) >> 8);
+}
+
+/// Planar Y′CbCr 4:2:0 (I420: planes Y, U, V; each chroma plane
+/// ⌈width/2⌉ × ⌈height/2⌉, packed) → RGB8, each 2×2 block of pixels using
+/// its one chroma sample (no interpolation), the formula of
+/// [`yuyv_to_rgb8`]. Any width ≥ 1 (an odd last column or row uses the
+/// last chroma sample). `dst_stride` ≥ 3·width.
+pub fn i420_to_rgb8(
+    y: &[u8],
+    u: &[u8],
+    v: &[u8],
+    width: u32,
+    height: u32,
+    dst: &mut [u8],
+    dst_stride: usize,
+) -> Result<(), ConvertError> {
+    if width == 0 {
+        return Err(ConvertError::Width(width));
+    }
+    let (w, h) = (width as usize, height as usize);
+    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+    check("luma", y.len(), w, w, h)?;
+    check("chroma", u.len().min(v.len()), cw, cw, ch)?;
+    check("destination", dst.len(), 3 * w, dst_stride, h)?;
+    for row in 0..h {
+        let ys = &y[row * w..row * w + w];
+        let (us, vs) = (
+            &u[(row / 2) * cw..(row / 2) * cw + cw],
+            &v[(row / 2) * cw..(row / 2) * cw + cw],
+        );
+        let d = &mut dst[row * dst_stride..row * dst_stride + 3 * w];
+        for (x, (&yy, o)) in ys.iter().zip(d.chunks_exact_mut(3)).enumerate() {
+            yuv_pixel(yy, us[x / 2], vs[x / 2], o);
+        }
+    }
+    Ok(())
+}
+
+/// Planar Y′CbCr 4:4:4 (planes Y, U, V, each width × height, packed) →
+/// RGB8, the formula of [`yuyv_to_rgb8`]. `dst_stride` ≥ 3·width.
+pub fn yuv444p_to_rgb8(
+    y: &[u8],
+    u: &[u8],
+    v: &[u8],
+    width: u32,
+    height: u32,
+    dst: &mut [u8],
+    dst_stride: usize,
+) -> Result<(), ConvertError> {
+    if width == 0 {
+        return Err(ConvertError::Width(width));
+    }
+    let (w, h) = (width as usize, height as usize);
+    check("luma", y.len(), w, w, h)?;
+    check("chroma", u.len().min(v.len()), w, w, h)?;
+    check("destination", dst.len(), 3 * w, dst_stride, h)?;
+    for row in 0..h {
+        let r = row * w..row * w + w;
+        let d = &mut dst[row * dst_stride..row * dst_stride + 3 * w];
+        for (((&yy, &uu), &vv), o) in y[r.clone()]
+            .iter()
+            .zip(&u[r.clone()])
+            .zip(&v[r])
+            .zip(d.chunks_exact_mut(3))
+        {
+            yuv_pixel(yy, uu, vv, o);
+        }
+    }
+    Ok(())
+}
+
 /// RGB24 (V4L2 `RGB3`) → RGB8: a row-by-row copy between strides.
 pub fn rgb24_to_rgb8(
     src: &[u8],
@@ -310,6 +390,39 @@ mod tests {
                 assert_eq!(o[k], o[k + 3], "both pixels of the pair share Y here");
             }
         }
+    }
+
+    #[test]
+    fn planar_420_and_444_agree_with_yuyv() {
+        // 3×3 (odd both ways): chroma planes 2×2.
+        let y: Vec<u8> = (0..9).map(|i| 16 + 25 * i as u8).collect();
+        let (u, v) = ([60u8, 200, 128, 90], [240u8, 30, 128, 170]);
+        let mut out = vec![0u8; 27];
+        i420_to_rgb8(&y, &u, &v, 3, 3, &mut out, 9).unwrap();
+        for row in 0..3 {
+            for x in 0..3 {
+                let c = (row / 2) * 2 + x / 2;
+                // The same pixel through the packed 4:2:2 path.
+                let mut px = [0u8; 6];
+                yuyv_to_rgb8(&[y[row * 3 + x], u[c], y[row * 3 + x], v[c]], 4, 2, 1, &mut px, 6).unwrap();
+                assert_eq!(
+                    &out[row * 9 + 3 * x..row * 9 + 3 * x + 3],
+                    &px[..3],
+                    "pixel ({x}, {row})"
+                );
+            }
+        }
+        let (u4, v4) = ([90u8; 9], [170u8; 9]);
+        let mut out4 = vec![0u8; 27];
+        yuv444p_to_rgb8(&y, &u4, &v4, 3, 3, &mut out4, 9).unwrap();
+        let mut px = [0u8; 6];
+        yuyv_to_rgb8(&[y[4], 90, y[4], 170], 4, 2, 1, &mut px, 6).unwrap();
+        assert_eq!(&out4[12..15], &px[..3]);
+        assert!(
+            i420_to_rgb8(&y, &u[..3], &v, 3, 3, &mut out, 9).is_err(),
+            "short chroma"
+        );
+        assert!(i420_to_rgb8(&y, &u, &v, 0, 3, &mut out, 9).is_err());
     }
 
     #[test]

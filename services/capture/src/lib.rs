@@ -5,6 +5,7 @@
 //! - [`synthetic`]: the synthetic camera as a source (the fake camera):
 //!   the [`synth`] renderer with a pipe that sways over time.
 //! - [`folder`]: a folder of images at a rate, and [`folder::load_image`].
+//! - [`video`]: a video file (YUV4MPEG2 or Motion JPEG) at a rate.
 //! - `v4l2` (cargo feature `camera`): a V4L2 device, mmap streaming,
 //!   reopened with backoff when it disappears.
 //! - [`simulator`]: the simulator's camera (`pipetrack sim`): frames from
@@ -30,6 +31,7 @@ pub mod synth;
 pub mod synthetic;
 #[cfg(feature = "camera")]
 pub mod v4l2;
+pub mod video;
 
 use pipetrack_common::iceoryx2::node::Node;
 use pipetrack_common::ipc::Ipc;
@@ -55,6 +57,7 @@ pub fn open_source(
         )?)),
         SourceKind::Synthetic => Ok(Box::new(synthetic::SyntheticSource::new(&cfg.synthetic, cfg.fps))),
         SourceKind::Folder => Ok(Box::new(folder::FolderSource::open(&cfg.folder, cfg.fps)?)),
+        SourceKind::Video => Ok(Box::new(video::VideoSource::open(&cfg.video, cfg.fps)?)),
         #[cfg(feature = "camera")]
         SourceKind::Camera => Ok(Box::new(v4l2::V4l2Source::open(&cfg.camera, cfg.fps)?)),
         #[cfg(not(feature = "camera"))]

@@ -42,6 +42,9 @@ fn run(args: &StageArgs) -> Result<(), String> {
         if cfg.source == pipetrack_capture::SourceKind::Folder {
             pipetrack_capture::folder::FolderSource::open(&cfg.folder, cfg.fps).map_err(|e| e.to_string())?;
         }
+        if cfg.source == pipetrack_capture::SourceKind::Video {
+            pipetrack_capture::video::VideoSource::open(&cfg.video, cfg.fps).map_err(|e| e.to_string())?;
+        }
         if cfg.source == pipetrack_capture::SourceKind::Camera && !cfg!(feature = "camera") {
             return Err("source \"camera\" needs pipetrack-capture built with the `camera` feature".into());
         }
