@@ -762,8 +762,22 @@ impl Pass {
         // row; keep the walk only when the two tangents stay a pair.
         let walk_band = params.walk_band * h as f32;
         let [top, bottom] = c.good_rows;
-        let walked = if top > walk_band || bottom < -walk_band {
-            self.walk_band(params, c, walk_band)
+        let walked = if bottom < -walk_band {
+            // Verified above the middle row only: walk down to it.
+            self.walk_band(params, c, walk_band, bottom, true)
+        } else if top > walk_band {
+            // Below it only: walk up.
+            self.walk_band(params, c, walk_band, top, false)
+        } else if bottom > 3.0 * walk_band && top > -2.0 * walk_band {
+            // Verified across the middle row but ending just above it: the
+            // pipe may bend there, which shows when the band is followed up
+            // from the near (lower) part. Kept only when its tangent turns
+            // away from the straight fit.
+            self.walk_band(params, c, walk_band, 3.0 * walk_band, false).filter(|a| {
+                let straight = mean_angle(fitted[0].angle, fitted[1].angle);
+                let walked = a.up.0.atan2(-a.up.1).to_degrees();
+                angle_gap_deg(walked, straight) > WALK_MIN_TURN_DEG
+            })
         } else {
             None
         };
@@ -844,21 +858,31 @@ impl Pass {
     /// `None` when the band is lost before the middle row or the pair is
     /// nearly horizontal.
     ///
-    /// Rules: the walk starts on the axis at the end of the verified
-    /// stretch nearest the middle row, heading toward it, with the pair's
+    /// Rules: the walk starts on the axis at `start_y` (the end of the
+    /// verified stretch nearest the middle row, or a row below the middle
+    /// when the stretch crosses it), heading toward it, with the pair's
     /// width (kept: the reported width is the verified stretch's). Each step advances [`WALK_STEP`] px along the current
     /// direction and looks across it, up to 0.6 widths either side, for the
     /// centre where a band of the current width differs most from both of its
     /// flanks in the pair's sense (the interior is the middle 70 % of the
     /// band, each flank 3 px to 3 px + 40 % of the width beyond its edge, as
-    /// in the verification). A centre whose contrast reaches `min_contrast`
+    /// in the verification), then moves it to midway between the two
+    /// edges, each the strongest step of the pair's sense within a quarter
+    /// width of where that band puts it. A centre whose contrast reaches `min_contrast`
     /// and [`WALK_CONTRAST`] times the candidate's contrast is accepted; up to [`WALK_MAX_MISSES`] failing steps in
     /// a row are bridged on the extrapolated line. The direction is the
     /// total-least-squares fit through the last [`WALK_SPAN`] accepted
     /// centres. The walk ends `band` rows past the middle row (at most 256
     /// steps); the axis there is the fit through the accepted centres within
     /// `band` rows of the middle row (at least 3).
-    fn walk_band(&self, params: &RobustParams, c: &Candidate, band: f32) -> Option<WalkedAxis> {
+    fn walk_band(
+        &self,
+        params: &RobustParams,
+        c: &Candidate,
+        band: f32,
+        start_y: f32,
+        down: bool,
+    ) -> Option<WalkedAxis> {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
@@ -877,8 +901,6 @@ impl Pass {
             (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
             (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
         );
-        let [top, bottom] = c.good_rows;
-        let (start_y, down) = if bottom < 0.0 { (bottom, true) } else { (top, false) };
         let t0 = (start_y - mid.1) / uy;
         let mut centre = (mid.0 + t0 * ux, mid.1 + t0 * uy);
         // Walking toward the middle row: down (+y) from above it, up from below.
@@ -939,7 +961,32 @@ impl Pass {
                 continue;
             }
             misses = 0;
-            centre = (p.0 + best.1 * m.0, p.1 + best.1 * m.1);
+            // The centre between the two edges: each the strongest step of
+            // the pair's sense within a quarter width of where the band
+            // puts it (central differences, parabolic sub-pixel peak).
+            let at = |v: f32| sample(p.0 + v * m.0, p.1 + v * m.1);
+            let edge = |guess: f32, into: f32| -> Option<f32> {
+                let q = (width / 4.0).max(2.0);
+                let step = |u: f32| -> Option<f32> { Some(into * c.sign * (at(u + 1.0)? - at(u - 1.0)?)) };
+                let (mut bu, mut bv) = (guess, f32::MIN);
+                let mut u = (guess - q).round();
+                while u <= guess + q {
+                    if let Some(v) = step(u) {
+                        if v > bv {
+                            (bu, bv) = (u, v);
+                        }
+                    }
+                    u += 1.0;
+                }
+                let (a, b) = (step(bu - 1.0)?, step(bu + 1.0)?);
+                let den = a - 2.0 * bv + b;
+                Some(if den < 0.0 { bu + 0.5 * (a - b) / den } else { bu })
+            };
+            let u = match (edge(best.1 - width / 2.0, 1.0), edge(best.1 + width / 2.0, -1.0)) {
+                (Some(l), Some(r)) if r > l => 0.5 * (l + r),
+                _ => best.1,
+            };
+            centre = (p.0 + u * m.0, p.1 + u * m.1);
             centres[n] = centre;
             n += 1;
             let from = n.saturating_sub(WALK_SPAN);
@@ -1016,6 +1063,10 @@ struct WalkedAxis {
 const WALK_STEP: f32 = 3.0;
 /// A walk's centre needs this fraction of the verified stretch's contrast.
 const WALK_CONTRAST: f32 = 0.5;
+/// A walk started inside a verified stretch that crosses the middle row
+/// replaces the straight fit only when its tangent differs by more than
+/// this, degrees.
+const WALK_MIN_TURN_DEG: f32 = 8.0;
 /// Failing steps in a row the walk bridges before it gives up.
 const WALK_MAX_MISSES: usize = 3;
 /// The walk's direction is fitted through this many of its last centres.
@@ -1167,6 +1218,12 @@ fn pair_width(left: &LineHalf, right: &LineHalf) -> f32 {
     let pl = (l.0 * left.rho * nx + l.1 * left.rho * ny) / (l.0 * nx + l.1 * ny).max(1e-3);
     let pr = (r.0 * right.rho * nx + r.1 * right.rho * ny) / (r.0 * nx + r.1 * ny).max(1e-3);
     pr - pl
+}
+
+/// |a − b| for line angles (degrees, modulo 180°), in 0..=90.
+fn angle_gap_deg(a: f32, b: f32) -> f32 {
+    let d = (a - b).rem_euclid(180.0);
+    d.min(180.0 - d)
 }
 
 fn mean_angle(a: f32, b: f32) -> f32 {
