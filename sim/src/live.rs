@@ -219,6 +219,114 @@ struct Pending {
     truth: ImageTruth,
 }
 
+/// The simulator's subscriptions to what the stages publish.
+struct Observers {
+    dets: Inlet<Detection>,
+    tracks: Inlet<TrackState>,
+    cmds: Inlet<MotionCommand>,
+}
+
+/// The frames published and not yet scored, and what came back for them.
+struct InFlight {
+    pending: VecDeque<Pending>,
+    dets: VecDeque<Detection>,
+    tracks: VecDeque<TrackState>,
+    /// Publication → command, wall-clock ms, per answered frame.
+    loop_ms: Vec<f64>,
+    /// The last frame's outcome (for frames that got no command).
+    last: FrameOutcome,
+}
+
+impl Default for InFlight {
+    fn default() -> Self {
+        InFlight {
+            pending: VecDeque::new(),
+            dets: VecDeque::new(),
+            tracks: VecDeque::new(),
+            loop_ms: Vec::new(),
+            last: FrameOutcome {
+                found: false,
+                angle_deg: 0.0,
+                offset_px: 0.0,
+                status: TrackStatus::Lost,
+                mode: MotionMode::Stop,
+            },
+        }
+    }
+}
+
+impl InFlight {
+    /// Takes everything queued on the three topics and scores the pending
+    /// frames the commands answer; returns whether one answered the frame
+    /// captured at `stamp`.
+    fn collect(
+        &mut self,
+        obs: &Observers,
+        world: &World,
+        score: &mut Scorer,
+        stats: &mut LiveStats,
+        stamp: u64,
+    ) -> bool {
+        while let Ok(Some(d)) = obs.dets.receive() {
+            self.dets.push_back(d);
+        }
+        while let Ok(Some(t)) = obs.tracks.receive() {
+            self.tracks.push_back(t);
+        }
+        let mut answered = false;
+        while let Ok(Some(cmd)) = obs.cmds.receive() {
+            answered |= cmd.timestamp_ns == stamp;
+            self.settle(&cmd, world, score, stats);
+        }
+        answered
+    }
+
+    /// Scores the pending frames up to the one `cmd` answers (older ones
+    /// got no command: scored with the last outcome).
+    fn settle(&mut self, cmd: &MotionCommand, world: &World, score: &mut Scorer, stats: &mut LiveStats) {
+        while let Some(p) = self.pending.front() {
+            if p.stamp > cmd.timestamp_ns {
+                break;
+            }
+            let p = self.pending.pop_front().expect("front exists");
+            if p.stamp < cmd.timestamp_ns {
+                stats.frames_without_command += 1;
+                score.frame(world, p.t, &p.pose, &p.truth, &self.last);
+                continue;
+            }
+            while self.dets.front().is_some_and(|d| d.timestamp_ns < p.stamp) {
+                self.dets.pop_front();
+            }
+            while self.tracks.front().is_some_and(|t| t.timestamp_ns < p.stamp) {
+                self.tracks.pop_front();
+            }
+            let det = self.dets.front().filter(|d| d.timestamp_ns == p.stamp);
+            let status = self
+                .tracks
+                .front()
+                .filter(|t| t.timestamp_ns == p.stamp)
+                .map_or(self.last.status, |t| t.status);
+            self.last = FrameOutcome {
+                found: det.is_some_and(|d| d.found),
+                angle_deg: det.map_or(0.0, |d| d.angle_deg as f64),
+                offset_px: det.map_or(0.0, |d| d.offset_px as f64),
+                status,
+                mode: cmd.mode,
+            };
+            self.loop_ms.push(p.published.elapsed().as_secs_f64() * 1e3);
+            score.frame(world, p.t, &p.pose, &p.truth, &self.last);
+        }
+    }
+
+    /// Scores every pending frame as unanswered.
+    fn abandon(&mut self, world: &World, score: &mut Scorer, stats: &mut LiveStats) {
+        while let Some(p) = self.pending.pop_front() {
+            stats.frames_without_command += 1;
+            score.frame(world, p.t, &p.pose, &p.truth, &self.last);
+        }
+    }
+}
+
 /// The fake controller's setpoints as the robot's legs, with its fail-safe.
 fn legs_of(legs: &pipetrack_fakelegs::FakeLegs) -> Option<(Instant, [LegSetpoint; LEG_COUNT])> {
     let last = legs.log().last()?;
@@ -289,9 +397,11 @@ pub fn run_live(
     let frame_bytes = model.width as usize * model.height as usize * PixelFormat::Rgb8.bytes_per_pixel();
     let frames_out = FrameOutlet::create(&node, &topics.service(&SIM_CAMERA), &SIM_CAMERA, frame_bytes).map_err(e)?;
     let truth_out = Outlet::<SimTruth>::create(&node, &topics.service(&SIM_TRUTH), &SIM_TRUTH).map_err(e)?;
-    let dets = Inlet::<Detection>::create(&node, &topics.service(&DETECTIONS), &DETECTIONS).map_err(e)?;
-    let tracks = Inlet::<TrackState>::create(&node, &topics.service(&TRACK), &TRACK).map_err(e)?;
-    let cmds = Inlet::<MotionCommand>::create(&node, &topics.service(&COMMANDS), &COMMANDS).map_err(e)?;
+    let obs = Observers {
+        dets: Inlet::create(&node, &topics.service(&DETECTIONS), &DETECTIONS).map_err(e)?,
+        tracks: Inlet::create(&node, &topics.service(&TRACK), &TRACK).map_err(e)?,
+        cmds: Inlet::create(&node, &topics.service(&COMMANDS), &COMMANDS).map_err(e)?,
+    };
 
     let mut fleet = Fleet::new(&node, &topics, &sup, Some(config_path.clone()), |_| Vec::new())?;
     let up_by = Instant::now() + opts.startup_timeout;
@@ -316,64 +426,12 @@ pub fn run_live(
         pacing: opts.pacing,
         ..LiveStats::default()
     };
-    let mut pending: VecDeque<Pending> = VecDeque::new();
-    let mut det_q: VecDeque<Detection> = VecDeque::new();
-    let mut track_q: VecDeque<TrackState> = VecDeque::new();
-    let mut loop_ms: Vec<f64> = Vec::new();
-    let mut last_outcome = FrameOutcome {
-        found: false,
-        angle_deg: 0.0,
-        offset_px: 0.0,
-        status: TrackStatus::Lost,
-        mode: MotionMode::Stop,
-    };
+    let mut flight = InFlight::default();
     let mut last_legs_at: Option<Instant> = None;
     let wall0 = Instant::now();
     let t0_ns = monotonic_ns();
     let mut completed = false;
     let mut interrupted = false;
-
-    // Scores the pending frames up to the one `cmd` answers.
-    let settle = |cmd: &MotionCommand,
-                  pending: &mut VecDeque<Pending>,
-                  det_q: &mut VecDeque<Detection>,
-                  track_q: &mut VecDeque<TrackState>,
-                  score: &mut Scorer,
-                  stats: &mut LiveStats,
-                  last: &mut FrameOutcome,
-                  loop_ms: &mut Vec<f64>| {
-        while let Some(p) = pending.front() {
-            if p.stamp > cmd.timestamp_ns {
-                break;
-            }
-            let p = pending.pop_front().expect("front exists");
-            if p.stamp < cmd.timestamp_ns {
-                stats.frames_without_command += 1;
-                score.frame(&world, p.t, &p.pose, &p.truth, last);
-                continue;
-            }
-            while det_q.front().is_some_and(|d| d.timestamp_ns < p.stamp) {
-                det_q.pop_front();
-            }
-            while track_q.front().is_some_and(|t| t.timestamp_ns < p.stamp) {
-                track_q.pop_front();
-            }
-            let det = det_q.front().filter(|d| d.timestamp_ns == p.stamp);
-            let status = track_q
-                .front()
-                .filter(|t| t.timestamp_ns == p.stamp)
-                .map_or(last.status, |t| t.status);
-            *last = FrameOutcome {
-                found: det.is_some_and(|d| d.found),
-                angle_deg: det.map_or(0.0, |d| d.angle_deg as f64),
-                offset_px: det.map_or(0.0, |d| d.offset_px as f64),
-                status,
-                mode: cmd.mode,
-            };
-            loop_ms.push(p.published.elapsed().as_secs_f64() * 1e3);
-            score.frame(&world, p.t, &p.pose, &p.truth, last);
-        }
-    };
 
     for k in 0u64.. {
         let t = k as f64 * dt;
@@ -438,7 +496,7 @@ pub fn run_live(
             visible: truth.visible,
             reserved: [0; 7],
         });
-        pending.push_back(Pending {
+        flight.pending.push_back(Pending {
             stamp,
             published: Instant::now(),
             t,
@@ -452,26 +510,7 @@ pub fn run_live(
         let before = legs.with(|l| l.counters().setpoints_received);
         loop {
             fleet.poll(log);
-            while let Ok(Some(d)) = dets.receive() {
-                det_q.push_back(d);
-            }
-            while let Ok(Some(tr)) = tracks.receive() {
-                track_q.push_back(tr);
-            }
-            let mut answered = false;
-            while let Ok(Some(cmd)) = cmds.receive() {
-                answered |= cmd.timestamp_ns == stamp;
-                settle(
-                    &cmd,
-                    &mut pending,
-                    &mut det_q,
-                    &mut track_q,
-                    &mut score,
-                    &mut stats,
-                    &mut last_outcome,
-                    &mut loop_ms,
-                );
-            }
+            let answered = flight.collect(&obs, &world, &mut score, &mut stats, stamp);
             if opts.pacing == Pacing::Realtime {
                 break;
             }
@@ -490,17 +529,14 @@ pub fn run_live(
             }
             if Instant::now() >= wait_until {
                 // Lost in a restarting stage: score it with the last outcome.
-                while let Some(p) = pending.pop_front() {
-                    stats.frames_without_command += 1;
-                    score.frame(&world, p.t, &p.pose, &p.truth, &last_outcome);
-                }
+                flight.abandon(&world, &mut score, &mut stats);
                 break;
             }
             if node.wait(Duration::ZERO).is_err() {
                 interrupted = true;
                 break;
             }
-            let _ = cmds.listener().timed_wait(|_| {}, Duration::from_millis(2));
+            let _ = obs.cmds.listener().timed_wait(|_| {}, Duration::from_millis(2));
         }
         if interrupted {
             break;
@@ -508,28 +544,11 @@ pub fn run_live(
     }
     // Frames still in flight at the end.
     let settle_until = Instant::now() + Duration::from_millis(500);
-    while !pending.is_empty() && Instant::now() < settle_until {
-        while let Ok(Some(d)) = dets.receive() {
-            det_q.push_back(d);
-        }
-        while let Ok(Some(tr)) = tracks.receive() {
-            track_q.push_back(tr);
-        }
-        while let Ok(Some(cmd)) = cmds.receive() {
-            settle(
-                &cmd,
-                &mut pending,
-                &mut det_q,
-                &mut track_q,
-                &mut score,
-                &mut stats,
-                &mut last_outcome,
-                &mut loop_ms,
-            );
-        }
+    while !flight.pending.is_empty() && Instant::now() < settle_until {
+        flight.collect(&obs, &world, &mut score, &mut stats, 0);
         std::thread::sleep(Duration::from_millis(2));
     }
-    stats.frames_without_command += pending.len() as u64;
+    stats.frames_without_command += flight.pending.len() as u64;
     stats.stage_restarts = fleet.restarts() - restarts_at_start;
     fleet.stop();
     drop(fleet);
@@ -538,9 +557,9 @@ pub fn run_live(
     let c = fake.counters();
     stats.setpoints_received = c.setpoints_received;
     stats.leg_link_bad_frames = c.decoder.errors();
-    loop_ms.sort_by(f64::total_cmp);
-    stats.loop_ms_p50 = percentile(&loop_ms, 0.5);
-    stats.loop_ms_p99 = percentile(&loop_ms, 0.99);
+    flight.loop_ms.sort_by(f64::total_cmp);
+    stats.loop_ms_p50 = percentile(&flight.loop_ms, 0.5);
+    stats.loop_ms_p99 = percentile(&flight.loop_ms, 0.99);
     if interrupted {
         let _ = writeln!(log, "pipetrack sim: interrupted; the figures cover the frames so far");
     }
