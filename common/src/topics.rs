@@ -677,18 +677,13 @@ pub const SIM_CAMERA: TopicSpec = TopicSpec {
 
 /// `sim_truth`: the simulator → observers (recorder, reports, tests): the
 /// geometric truth of every simulated frame, keyed by its capture time.
+/// The bounds of [`DETECTIONS`].
 pub const SIM_TRUTH: TopicSpec = TopicSpec {
     name: "sim_truth",
     publisher: "simulator",
     subscribers: &[],
     payload: fixed::<SimTruth>("pipetrack.SimTruth.v1"),
-    max_publishers: 1,
-    max_subscribers: 2,
-    max_nodes: 6,
-    queue: 4,
-    borrowed: 1,
-    history: 0,
-    publisher_loans: 1,
+    ..DETECTIONS
 };
 
 /// Every topic spec, in dataflow order (the simulator's last).

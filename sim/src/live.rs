@@ -62,7 +62,7 @@ use serde::Serialize;
 
 use crate::camera::{ImageTruth, SimCamera};
 use crate::robot::{Robot, RobotState};
-use crate::run::{default_motion, start_state, track_errors, walls, FrameOutcome, RunReport, Scorer};
+use crate::run::{default_motion, start_state, track_errors, walls, world_frame, FrameOutcome, RunReport, Scorer};
 use crate::scenario::Scenario;
 use crate::world::World;
 
@@ -455,14 +455,10 @@ pub fn run_live(
                 }
             }
         }
-        robot.advance_to(t, world.current_m_s);
-        let pose = *robot.state();
-        if score.at(&world, &pose, t) {
+        let Some((pose, truth)) = world_frame(&world, &mut robot, &mut camera, &mut score, t, k) else {
             completed = true;
             break;
-        }
-        camera.render(&world, &pose, t, k);
-        let truth = *camera.truth();
+        };
         let stamp = match opts.pacing {
             Pacing::Fast => t0_ns + (t * 1e9).round() as u64,
             Pacing::Realtime => monotonic_ns(),

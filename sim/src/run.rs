@@ -496,6 +496,27 @@ impl Scorer {
     }
 }
 
+/// Steps 1 and 3 of a frame (module docs): the robot's dynamics to `t`,
+/// then, unless it has reached the pipe's far end (`None`: the run has
+/// completed), frame `k` rendered at its pose. Returns the pose and the
+/// frame's truth; the frame is in `camera`.
+pub fn world_frame(
+    world: &World,
+    robot: &mut Robot,
+    camera: &mut SimCamera,
+    score: &mut Scorer,
+    t: f64,
+    k: u64,
+) -> Option<(RobotState, ImageTruth)> {
+    robot.advance_to(t, world.current_m_s);
+    let pose = *robot.state();
+    if score.at(world, &pose, t) {
+        return None;
+    }
+    camera.render(world, &pose, t, k);
+    Some((pose, *camera.truth()))
+}
+
 /// Runs `sc` in one process (module docs for the loop and the figures).
 ///
 /// Deterministic: the same scenario and options give the same report
@@ -522,14 +543,10 @@ pub fn run_inprocess(sc: &Scenario, opts: &RunOptions) -> Result<RunReport, RunE
             score.at(&world, robot.state(), duration);
             break;
         }
-        robot.advance_to(t, world.current_m_s);
-        let pose = *robot.state();
-        if score.at(&world, &pose, t) {
+        let Some((pose, truth)) = world_frame(&world, &mut robot, &mut camera, &mut score, t, k) else {
             completed = true;
             break;
-        }
-        camera.render(&world, &pose, t, k);
-        let truth = *camera.truth();
+        };
         let det = detector.detect(&camera.frame().view(), hint.as_ref());
         let track = tracker.update(&det);
         hint = track.hint.valid.then_some(track.hint);

@@ -159,26 +159,7 @@ pub fn i420_to_rgb8(
     dst: &mut [u8],
     dst_stride: usize,
 ) -> Result<(), ConvertError> {
-    if width == 0 {
-        return Err(ConvertError::Width(width));
-    }
-    let (w, h) = (width as usize, height as usize);
-    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
-    check("luma", y.len(), w, w, h)?;
-    check("chroma", u.len().min(v.len()), cw, cw, ch)?;
-    check("destination", dst.len(), 3 * w, dst_stride, h)?;
-    for row in 0..h {
-        let ys = &y[row * w..row * w + w];
-        let (us, vs) = (
-            &u[(row / 2) * cw..(row / 2) * cw + cw],
-            &v[(row / 2) * cw..(row / 2) * cw + cw],
-        );
-        let d = &mut dst[row * dst_stride..row * dst_stride + 3 * w];
-        for (x, (&yy, o)) in ys.iter().zip(d.chunks_exact_mut(3)).enumerate() {
-            yuv_pixel(yy, us[x / 2], vs[x / 2], o);
-        }
-    }
-    Ok(())
+    planar_to_rgb8([y, u, v], 1, width, height, dst, dst_stride)
 }
 
 /// Planar Y′CbCr 4:4:4 (planes Y, U, V, each width × height, packed) →
@@ -192,23 +173,33 @@ pub fn yuv444p_to_rgb8(
     dst: &mut [u8],
     dst_stride: usize,
 ) -> Result<(), ConvertError> {
+    planar_to_rgb8([y, u, v], 0, width, height, dst, dst_stride)
+}
+
+/// Planar Y′CbCr with chroma subsampled by 2^`shift` both ways (0: 4:4:4,
+/// 1: 4:2:0) → RGB8.
+fn planar_to_rgb8(
+    [y, u, v]: [&[u8]; 3],
+    shift: u32,
+    width: u32,
+    height: u32,
+    dst: &mut [u8],
+    dst_stride: usize,
+) -> Result<(), ConvertError> {
     if width == 0 {
         return Err(ConvertError::Width(width));
     }
     let (w, h) = (width as usize, height as usize);
+    let (cw, ch) = (w.div_ceil(1 << shift), h.div_ceil(1 << shift));
     check("luma", y.len(), w, w, h)?;
-    check("chroma", u.len().min(v.len()), w, w, h)?;
+    check("chroma", u.len().min(v.len()), cw, cw, ch)?;
     check("destination", dst.len(), 3 * w, dst_stride, h)?;
     for row in 0..h {
-        let r = row * w..row * w + w;
+        let c0 = (row >> shift) * cw;
+        let (ys, us, vs) = (&y[row * w..row * w + w], &u[c0..c0 + cw], &v[c0..c0 + cw]);
         let d = &mut dst[row * dst_stride..row * dst_stride + 3 * w];
-        for (((&yy, &uu), &vv), o) in y[r.clone()]
-            .iter()
-            .zip(&u[r.clone()])
-            .zip(&v[r])
-            .zip(d.chunks_exact_mut(3))
-        {
-            yuv_pixel(yy, uu, vv, o);
+        for (x, (&yy, o)) in ys.iter().zip(d.chunks_exact_mut(3)).enumerate() {
+            yuv_pixel(yy, us[x >> shift], vs[x >> shift], o);
         }
     }
     Ok(())

@@ -773,11 +773,12 @@ impl Pass {
             // pipe may bend there, which shows when the band is followed up
             // from the near (lower) part. Kept only when its tangent turns
             // away from the straight fit.
-            self.walk_band(params, c, walk_band, 3.0 * walk_band, false).filter(|a| {
-                let straight = mean_angle(fitted[0].angle, fitted[1].angle);
-                let walked = a.up.0.atan2(-a.up.1).to_degrees();
-                angle_gap_deg(walked, straight) > WALK_MIN_TURN_DEG
-            })
+            self.walk_band(params, c, walk_band, 3.0 * walk_band, false)
+                .filter(|a| {
+                    let straight = mean_angle(fitted[0].angle, fitted[1].angle);
+                    let walked = a.up.0.atan2(-a.up.1).to_degrees();
+                    angle_gap_deg(walked, straight) > WALK_MIN_TURN_DEG
+                })
         } else {
             None
         };
