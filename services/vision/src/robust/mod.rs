@@ -91,9 +91,6 @@ pub struct RobustParams {
     pub grid_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
-    /// A pipe found inside the search hint's window with at least this
-    /// confidence ends the search: the remaining projection is not run.
-    pub hint_confidence: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
     /// the frame height (each side).
     pub refine_band: f32,
@@ -122,7 +119,6 @@ impl Default for RobustParams {
             grid_tolerance_deg: 2.0,
             grid_penalty: 0.5,
             min_confidence: 0.45,
-            hint_confidence: 0.8,
             refine_band: 0.3,
             walk_band: 0.06,
         }
@@ -200,10 +196,7 @@ impl LineHalf {
 /// It runs the whole search on up to two projections of the frame (the first
 /// and second principal colour directions, see [`project`]) and keeps the
 /// better pipe: a pipe that differs from the bed in hue more than in
-/// brightness shows in the second. When the first already holds a pipe
-/// inside the tracker's search window with confidence ≥ `hint_confidence`,
-/// the second is skipped (the common case while tracking: about half the
-/// time per frame).
+/// brightness shows in the second.
 #[derive(Debug, Default)]
 pub struct RobustDetector {
     params: RobustParams,
@@ -318,12 +311,6 @@ impl RobustDetector {
                 };
                 if better {
                     best = Some((k, c));
-                }
-                // The tracker's window holds a confident pipe: the other
-                // projection would only be a second opinion.
-                if c.in_hint && c.confidence >= self.params.hint_confidence {
-                    self.used = k + 1;
-                    break;
                 }
             }
         }
