@@ -12,6 +12,7 @@ mod detect;
 mod eval;
 mod fake_legs;
 mod overlay;
+mod record;
 mod sim;
 mod synth;
 mod track;
@@ -72,6 +73,8 @@ enum Command {
     /// The closed-loop simulator: the four stage processes follow a pipe in
     /// a simulated pool or seabed; prints the run's figures.
     Sim(sim::SimArgs),
+    /// Record the topics of a running pipetrack (or of `pipetrack sim`) to an MCAP file.
+    Record(record::RecordArgs),
 }
 
 /// Loads the `[vision]` section of a config file (defaults for what it omits).
@@ -138,6 +141,7 @@ fn main() -> ExitCode {
         Command::Up(args) => up::up(&args),
         Command::Status(args) => up::status(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Record(args) => record::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -38,6 +38,10 @@ pub struct SimArgs {
     /// their binaries (the reference the multi-process run is checked against).
     #[arg(long)]
     pub inprocess: bool,
+    /// Record the run to this MCAP file (`pipetrack record` as a separate
+    /// process; not with --inprocess).
+    #[arg(long, value_name = "FILE.mcap", conflicts_with = "inprocess")]
+    pub record: Option<PathBuf>,
     /// Directory of the pipetrack-<stage> binaries (default: beside this one).
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
@@ -123,6 +127,17 @@ pub fn run(args: &SimArgs) -> Result<(), String> {
                 bin_dir: args.bin_dir.clone(),
                 work_dir: work_dir.clone(),
                 method: args.method.name().to_string(),
+                record: args.record.as_ref().map(|p| {
+                    if scenarios.len() > 1 {
+                        p.with_file_name(format!(
+                            "{}-{}.mcap",
+                            p.file_stem().and_then(|s| s.to_str()).unwrap_or("run"),
+                            sc.name
+                        ))
+                    } else {
+                        p.clone()
+                    }
+                }),
                 ..LiveOptions::default()
             };
             let r: LiveReport = pipetrack_sim::run_live(sc, &opts, &mut std::io::stderr(), &mut progress)?;

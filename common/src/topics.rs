@@ -24,14 +24,14 @@
 //! | topic | publisher → subscribers | payload | queue per subscriber |
 //! |---|---|---|---|
 //! | `frames` | capture → vision, 1 observer | `[u8]` + [`FrameHeader`] | 1, newest wins |
-//! | `detections` | vision → tracker, 1 observer | [`Detection`] | 4 |
+//! | `detections` | vision → tracker, 2 observers | [`Detection`] | 4 |
 //! | `hint` | tracker → vision, 1 observer | [`SearchHint`] | 1, newest wins, history 1 |
 //! | `track` | tracker → motion, 2 observers | [`TrackState`] | 4 |
 //! | `commands` | motion → 3 observers | [`MotionCommand`] | 4 |
 //! | `legs` | motion → 3 observers | [`LegStatus`] | 4, history 1 |
 //! | `heartbeat/<stage>` | each stage → supervisor, status, 1 observer | [`Heartbeat`] | 2, history 1 |
 //! | `sim_camera` | simulator → capture, 1 observer | `[u8]` + [`FrameHeader`] | 1, newest wins |
-//! | `sim_truth` | simulator → 2 observers | [`SimTruth`] | 4 |
+//! | `sim_truth` | simulator → 3 observers | [`SimTruth`] | 4 |
 //!
 //! The two `sim_*` topics exist only in simulation (`pipetrack sim`): the
 //! simulated camera's frames, which the capture stage's `simulator` source
@@ -578,7 +578,7 @@ pub const DETECTIONS: TopicSpec = TopicSpec {
     subscribers: &["tracker"],
     payload: fixed::<Detection>("pipetrack.Detection.v1"),
     max_publishers: 1,
-    max_subscribers: 2,
+    max_subscribers: 3,
     max_nodes: 6,
     queue: 4,
     borrowed: 1,

@@ -48,6 +48,7 @@
 use std::collections::VecDeque;
 use std::io::Write;
 use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use pipetrack_common::iceoryx2::prelude::*;
@@ -101,6 +102,10 @@ pub struct LiveOptions {
     pub processing_latency_s: f64,
     /// Keep the per-frame trace (for plots). Default true.
     pub keep_trace: bool,
+    /// Record the run to this MCAP file with `pipetrack record` (a separate
+    /// process, started before the first frame, stopped with SIGTERM after
+    /// the last). Default none.
+    pub record: Option<PathBuf>,
 }
 
 impl Default for LiveOptions {
@@ -115,6 +120,7 @@ impl Default for LiveOptions {
             startup_timeout: Duration::from_secs(30),
             processing_latency_s: 0.01,
             keep_trace: true,
+            record: None,
         }
     }
 }
@@ -339,6 +345,76 @@ fn legs_of(legs: &pipetrack_fakelegs::FakeLegs) -> Option<(Instant, [LegSetpoint
     Some((last.at, sp))
 }
 
+/// Starts `pipetrack record` (beside the stage binaries) on the run's
+/// topics and waits until it has subscribed (its first stdout line).
+fn start_recorder(sup: &SupervisorConfig, config: &std::path::Path, out: &std::path::Path) -> Result<Child, String> {
+    use std::io::BufRead;
+    use std::os::unix::process::CommandExt;
+    let bin = sup.bin_dir()?.join("pipetrack");
+    let mut cmd = Command::new(&bin);
+    cmd.arg("record")
+        .arg("--config")
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped());
+    // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+    unsafe {
+        cmd.pre_exec(|| {
+            // Stop with the simulator, whatever kills it.
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let mut child = cmd
+        .spawn()
+        .map_err(|e| format!("cannot start the recorder {}: {e}", bin.display()))?;
+    let stdout = child.stdout.take().expect("piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = std::io::BufReader::new(stdout).read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    match rx.recv_timeout(Duration::from_secs(20)) {
+        Ok(line) if line.starts_with("pipetrack record: recording") => Ok(child),
+        other => {
+            let _ = child.kill();
+            let _ = child.wait();
+            Err(format!("the recorder did not start ({other:?})"))
+        }
+    }
+}
+
+/// Stops the recorder with SIGTERM so that it writes the file's summary;
+/// SIGKILL after 20 s.
+fn stop_recorder(mut child: Child, log: &mut dyn Write) {
+    // SAFETY: kill has no memory-safety preconditions; the pid is our child's.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let until = Instant::now() + Duration::from_secs(20);
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) if status.success() => return,
+            Ok(Some(status)) => {
+                let _ = writeln!(log, "pipetrack sim: the recorder exited with {status}");
+                return;
+            }
+            Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(10)),
+            _ => {
+                let _ = writeln!(log, "pipetrack sim: the recorder did not stop; killed");
+                let _ = child.kill();
+                let _ = child.wait();
+                return;
+            }
+        }
+    }
+}
+
 fn percentile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
@@ -420,6 +496,10 @@ pub fn run_live(
         }
     }
     let restarts_at_start = fleet.restarts();
+    let mut recorder = match &opts.record {
+        Some(out) => Some(start_recorder(&sup, &config_path, out)?),
+        None => None,
+    };
 
     let mut score = Scorer::new(sc, &world, robot.state(), opts.keep_trace);
     let mut stats = LiveStats {
@@ -545,6 +625,9 @@ pub fn run_live(
         std::thread::sleep(Duration::from_millis(2));
     }
     stats.frames_without_command += flight.pending.len() as u64;
+    if let Some(rec) = recorder.take() {
+        stop_recorder(rec, log);
+    }
     stats.stage_restarts = fleet.restarts() - restarts_at_start;
     fleet.stop();
     drop(fleet);

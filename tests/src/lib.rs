@@ -1,7 +1,8 @@
 //! Cross-crate tests of pipetrack live in `tests/tests/`: detector accuracy
 //! on the synthetic standard set and on the labelled real photos
 //! (`data/real`), tracking, the running system (`system.rs`) and the
-//! closed-loop simulator with the stage processes (`sim.rs`), asserting the
+//! closed-loop simulator with the stage processes (`sim.rs`), a recorded
+//! simulation read back with the `mcap` Python library (`record.rs`), asserting the
 //! thresholds the project promises.
 //!
 //! This library holds what several of those tests share.
@@ -34,6 +35,7 @@ pub fn stage_bin_dir() -> &'static Path {
             "pipetrack-tracker",
             "pipetrack-motion",
             "pipetrack-supervisor",
+            "pipetrack-cli",
         ] {
             cmd.args(["-p", p]);
         }

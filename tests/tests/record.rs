@@ -1,0 +1,62 @@
+//! A `--fast` simulation recorded to MCAP by `pipetrack record` (a separate
+//! process, as `pipetrack sim --record` runs it), then read back with the
+//! `mcap` Python library (`tests/python/check_mcap.py`): every channel is
+//! present with its JSON schema, the per-frame channels hold one message per
+//! frame of the run (images: minus the drops the recorder reports in the
+//! file), log times increase per channel, every image is a JPEG.
+//!
+//! Needs `python3` with `mcap` (`pip install mcap`; `.ci/run` installs it).
+//! The simulator stops the recorder and every stage it started, also when
+//! the run fails; the file is removed at the end.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+use pipetrack_sim::{run_live, LiveOptions, Pacing, Scenario};
+
+#[test]
+fn a_recorded_simulation_reads_back_with_the_mcap_python_library() {
+    let sc = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/scenarios/pool-straight.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("pipetrack-recordtest-{}", std::process::id()));
+    let file = dir.join("run.mcap");
+    std::fs::create_dir_all(&dir).unwrap();
+    let opts = LiveOptions {
+        pacing: Pacing::Fast,
+        duration_s: Some(8.0),
+        bin_dir: Some(pipetrack_tests::stage_bin_dir().to_path_buf()),
+        work_dir: dir.join("stages"),
+        keep_trace: false,
+        frame_timeout: Duration::from_secs(5),
+        record: Some(file.clone()),
+        ..LiveOptions::default()
+    };
+    let r = run_live(&sc, &opts, &mut std::io::stderr(), &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.live.frames_without_command, 0);
+    assert!(r.run.frames >= 200, "{} frames", r.run.frames);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/check_mcap.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&file)
+        .arg("--frames")
+        .arg(r.run.frames.to_string())
+        .output()
+        .expect("run python3");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    eprintln!("{stdout}{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        !stderr.contains("No module named 'mcap'"),
+        "the mcap Python library is missing: pip install mcap"
+    );
+    assert!(out.status.success(), "check_mcap.py failed: {stdout}{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    let images = v["counts"]["/camera/image"].as_u64().unwrap();
+    assert!(
+        images as f64 >= 0.9 * r.run.frames as f64,
+        "the recorder dropped too many frames: {images} of {}",
+        r.run.frames
+    );
+}
