@@ -5,7 +5,10 @@
 //! frame of the run (images: minus the drops the recorder reports in the
 //! file), log times increase per channel, every image is a JPEG.
 //!
-//! Needs `python3` with `mcap` (`pip install mcap`; `.ci/run` installs it).
+//! Needs `python3` with `mcap` (`pip install mcap`). Without it the test
+//! says so and returns (the README's test command needs only the Rust
+//! toolchain), unless `PIPETRACK_REQUIRE_MCAP=1` is set, as `.ci/run` does
+//! after installing it: then a missing library fails the test.
 //! The simulator stops the recorder and every stage it started, also when
 //! the run fails; the file is removed at the end.
 
@@ -15,8 +18,24 @@ use std::time::Duration;
 
 use pipetrack_sim::{run_live, LiveOptions, Pacing, Scenario};
 
+/// Whether `python3` can import `mcap`.
+fn python_mcap() -> bool {
+    Command::new("python3")
+        .args(["-c", "import mcap"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
 #[test]
 fn a_recorded_simulation_reads_back_with_the_mcap_python_library() {
+    if !python_mcap() {
+        assert!(
+            std::env::var_os("PIPETRACK_REQUIRE_MCAP").is_none(),
+            "PIPETRACK_REQUIRE_MCAP is set but python3 cannot import mcap (pip install mcap)"
+        );
+        eprintln!("SKIPPED: python3 cannot import mcap (pip install mcap); set PIPETRACK_REQUIRE_MCAP=1 to require it");
+        return;
+    }
     let sc = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/scenarios/pool-straight.toml"))
         .unwrap_or_else(|e| panic!("{e}"));
     let dir = std::env::temp_dir().join(format!("pipetrack-recordtest-{}", std::process::id()));
@@ -47,10 +66,6 @@ fn a_recorded_simulation_reads_back_with_the_mcap_python_library() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     eprintln!("{stdout}{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(
-        !stderr.contains("No module named 'mcap'"),
-        "the mcap Python library is missing: pip install mcap"
-    );
     assert!(out.status.success(), "check_mcap.py failed: {stdout}{stderr}");
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     let images = v["counts"]["/camera/image"].as_u64().unwrap();
