@@ -43,7 +43,9 @@
 //! Every run gets a fresh topic prefix (`pipetrack-sim-<pid>-<n>`), so a run
 //! never meets a running `pipetrack up`, another run or a test. The stages'
 //! configuration is written to `<work_dir>/sim.toml` (their logs to
-//! `<work_dir>/logs/`) and shows exactly what they ran with.
+//! `<work_dir>/logs/`) and shows exactly what they ran with. With
+//! [`LiveOptions::record`] the run is recorded by `pipetrack record`, a
+//! separate process on the same topics, started before the first frame.
 
 use std::collections::VecDeque;
 use std::io::Write;
