@@ -522,13 +522,16 @@ pub fn run_live(
             break;
         }
         if opts.pacing == Pacing::Realtime {
-            // Sleep to the frame's slot, applying setpoints as they arrive.
+            // Sleep to the frame's slot, collecting what comes back (so the
+            // loop time is measured to within 2 ms) and applying setpoints
+            // as they arrive.
             let due = wall0 + Duration::from_secs_f64(t);
             while Instant::now() < due {
                 std::thread::sleep(
                     due.saturating_duration_since(Instant::now())
                         .min(Duration::from_millis(2)),
                 );
+                flight.collect(&obs, &world, &mut score, &mut stats, 0);
                 if let Some((at, sp)) = legs.with(|l| legs_of(l)) {
                     if last_legs_at != Some(at) {
                         last_legs_at = Some(at);
