@@ -745,8 +745,8 @@ impl Pass {
             let rising = (c.sign > 0.0) == (k == 0);
             fitted[k] = self.refit(line, rising, band, w, h).unwrap_or(*line);
         }
-        // A curved pipe: follow both edges from their support to the middle
-        // row; keep the walk only when the two tangents stay a pair.
+        // A bending pipe: follow its band from the verified stretch to the
+        // middle row (`walk_band`) when that stretch does not reach it.
         let walk_band = params.walk_band * h as f32;
         let [top, bottom] = c.good_rows;
         let walked = if bottom < -walk_band {
