@@ -527,6 +527,12 @@ impl Systemd {
         self.watchdog.map(|w| w / 4)
     }
 
+    /// `wait`, shortened to [`Systemd::max_sleep`] when that is shorter:
+    /// how long a main loop may sleep now.
+    pub fn limit(&self, wait: Duration) -> Duration {
+        self.max_sleep().map_or(wait, |m| wait.min(m))
+    }
+
     /// Reports STOPPING=1.
     pub fn stopping(&self) {
         let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);

@@ -154,13 +154,11 @@ fn run(args: &StageArgs) -> Result<(), String> {
     let mut next_legs_ns = 0u64;
     loop {
         let now = Instant::now();
-        let mut wait = beat
-            .due_in(monotonic_ns())
-            .min(link.next_deadline().saturating_duration_since(now))
-            .clamp(Duration::from_micros(200), Duration::from_millis(20));
-        if let Some(m) = systemd.max_sleep() {
-            wait = wait.min(m);
-        }
+        let wait = systemd.limit(
+            beat.due_in(monotonic_ns())
+                .min(link.next_deadline().saturating_duration_since(now))
+                .clamp(Duration::from_micros(200), Duration::from_millis(20)),
+        );
         let woke = match wait_once(&waitset, &guard, wait)? {
             Wake::Stop => break,
             Wake::Event => true,

@@ -77,10 +77,7 @@ fn run(args: &StageArgs) -> Result<(), String> {
     let mut hint: Option<(SearchHint, u64)> = None;
     let mut last: Option<(u64, u64)> = None; // (seq, timestamp) of the last frame processed
     loop {
-        let mut wait = beat.due_in(monotonic_ns()).max(Duration::from_millis(1));
-        if let Some(m) = systemd.max_sleep() {
-            wait = wait.min(m);
-        }
+        let wait = systemd.limit(beat.due_in(monotonic_ns()).max(Duration::from_millis(1)));
         let woke = match wait_once(&waitset, &guard, wait)? {
             Wake::Stop => break,
             Wake::Event => true,
