@@ -124,6 +124,7 @@ fn median(v: &mut [f64]) -> f64 {
 fn time_method(method: Method, frames: &[pipetrack_common::FrameBuf], repeat: usize) -> ([f64; Stage::COUNT], f64) {
     let mut det = PipeDetector::new(&VisionParams {
         method,
+        threads: 1,
         ..Default::default()
     });
     let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); Stage::COUNT];

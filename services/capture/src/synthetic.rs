@@ -61,6 +61,22 @@ impl SyntheticSource {
         }
     }
 
+    /// Renders the frame of time `t_s` (seconds of `CLOCK_MONOTONIC`, the
+    /// pipe placed by [`pipe_at`]) with the sensor noise of frame number
+    /// `seq`, without pacing or stamping (the benchmarks use it to get the
+    /// camera's frames at chosen times); the result is [`last`](Self::last).
+    pub fn render_at(&mut self, t_s: f64, seq: u64) -> &SynthFrame {
+        let (angle, offset) = pipe_at(&self.cfg, t_s);
+        let (cx, cy) = pipetrack_common::geometry::image_centre(self.cfg.width as usize, self.cfg.height as usize);
+        if let Some(p) = self.spec.pipe.as_mut() {
+            p.anchor = [cx + offset, cy];
+            p.angle_deg = angle;
+        }
+        self.spec.sensor.seed = self.cfg.seed ^ seq.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        render(&self.spec, &mut self.out);
+        &self.out
+    }
+
     /// The last rendered frame with its truth.
     pub fn last(&self) -> &SynthFrame {
         &self.out
@@ -88,14 +104,7 @@ impl FrameSource for SyntheticSource {
         // stamped when rendering ends, and the pipe is placed where it is at
         // that time, predicted from the previous frame's render time.
         let start = pipetrack_common::ipc::monotonic_ns();
-        let (angle, offset) = pipe_at(&self.cfg, (start + self.render_ns) as f64 * 1e-9);
-        let (cx, cy) = pipetrack_common::geometry::image_centre(self.cfg.width as usize, self.cfg.height as usize);
-        if let Some(p) = self.spec.pipe.as_mut() {
-            p.anchor = [cx + offset, cy];
-            p.angle_deg = angle;
-        }
-        self.spec.sensor.seed = self.cfg.seed ^ self.seq.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        render(&self.spec, &mut self.out);
+        self.render_at((start + self.render_ns) as f64 * 1e-9, self.seq);
         let t = pipetrack_common::ipc::monotonic_ns();
         self.render_ns = t - start;
         let meta = FrameMeta {

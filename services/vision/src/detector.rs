@@ -44,15 +44,31 @@ impl FromStr for Method {
 }
 
 /// The vision stage's parameters (config section `[vision]`).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VisionParams {
     /// Detector to run.
     pub method: Method,
+    /// Threads the robust detector may use: 1 runs everything on the
+    /// caller's thread; 2 (the default) runs its two colour passes side by
+    /// side. The result is the same either way. (The paper chain always
+    /// runs on one thread.)
+    pub threads: usize,
     /// Parameters of the robust detector.
     pub robust: RobustParams,
     /// Parameters of the paper chain.
     pub paper: PaperParams,
+}
+
+impl Default for VisionParams {
+    fn default() -> Self {
+        Self {
+            method: Method::default(),
+            threads: 2,
+            robust: RobustParams::default(),
+            paper: PaperParams::default(),
+        }
+    }
 }
 
 /// A pipe detector: a pure function of (frame, parameters, optional hint)
@@ -70,7 +86,7 @@ impl PipeDetector {
         Self {
             method: params.method,
             paper: PaperDetector::new(params.paper.clone()),
-            robust: RobustDetector::new(params.robust.clone()),
+            robust: RobustDetector::with_threads(params.robust.clone(), params.threads),
         }
     }
 

@@ -48,9 +48,10 @@ fn detectors_do_not_allocate_in_steady_state() {
         angle_tol_deg: 10.0,
         offset_tol_px: 60.0,
     };
-    for method in [Method::Robust, Method::Paper] {
+    for (method, threads) in [(Method::Robust, 1), (Method::Robust, 2), (Method::Paper, 1)] {
         let mut det = PipeDetector::new(&VisionParams {
             method,
+            threads,
             ..Default::default()
         });
         // Warm-up: buffers grow to their working size.
@@ -70,11 +71,41 @@ fn detectors_do_not_allocate_in_steady_state() {
         assert_eq!(
             after - before,
             0,
-            "{method:?}: {} allocations in {} steady-state frames",
+            "{method:?} on {threads} thread(s): {} allocations in {} steady-state frames",
             after - before,
             2 * frames.len()
         );
         // The frames were really processed (something was found in some of them).
         assert!(found > 0, "{method:?} found nothing");
     }
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_detections() {
+    let frames: Vec<_> = synth::standard_set(12, 9)
+        .iter()
+        .map(|spec| {
+            let mut f = synth::SynthFrame::new(640, 480);
+            synth::render(spec, &mut f);
+            f.frame
+        })
+        .collect();
+    let mut one = PipeDetector::new(&VisionParams {
+        threads: 1,
+        ..Default::default()
+    });
+    let mut two = PipeDetector::new(&VisionParams {
+        threads: 2,
+        ..Default::default()
+    });
+    let mut found = 0;
+    for f in &frames {
+        let (mut a, mut b) = (one.detect(&f.view(), None), two.detect(&f.view(), None));
+        // Timings differ run to run; everything else must not.
+        a.timings = Default::default();
+        b.timings = Default::default();
+        assert_eq!(a, b, "frame {}", f.meta.seq);
+        found += usize::from(a.found);
+    }
+    assert!(found > 0, "nothing found: the comparison says nothing");
 }

@@ -78,6 +78,37 @@ pub struct LineVoter {
     height: usize,
 }
 
+/// The direction of the gradient (gx, gy), degrees in −180..=180: the
+/// angle of atan2(gy, gx), from a polynomial (Abramowitz & Stegun 4.4.47 on
+/// the octant |y| ≤ |x|, then mirrored), within 0.001° of `f32::atan2`.
+/// A voter bin therefore differs from exact rounding only for gradients
+/// within 0.001° of a half-degree boundary. (0, 0) gives 0.
+pub fn gradient_angle_deg(gy: f32, gx: f32) -> f32 {
+    let (ax, ay) = (gx.abs(), gy.abs());
+    let (num, den) = if ay <= ax { (ay, ax) } else { (ax, ay) };
+    if den == 0.0 {
+        return 0.0;
+    }
+    let z = num / den;
+    let z2 = z * z;
+    let t = z
+        * (0.999_977_26
+            + z2 * (-0.332_623_47
+                + z2 * (0.193_543_46 + z2 * (-0.116_432_87 + z2 * (0.052_653_32 - z2 * 0.011_721_2)))));
+    let mut deg = t.to_degrees();
+    if ay > ax {
+        deg = 90.0 - deg;
+    }
+    if gx < 0.0 {
+        deg = 180.0 - deg;
+    }
+    if gy < 0.0 {
+        -deg
+    } else {
+        deg
+    }
+}
+
 impl LineVoter {
     /// Prepares the accumulators for a `width`×`height` plane and clears them.
     pub fn reset(&mut self, width: usize, height: usize) {
@@ -115,30 +146,41 @@ impl LineVoter {
 
     /// Casts the votes of every point. Call [`reset`](Self::reset) first.
     ///
-    /// The point's own angle bin is `round(atan2(gy, gx))` folded into −90..89
-    /// (the normal n or −n, whichever has cos ≥ 0); the polarity is decided at
-    /// each voted angle by the sign of g·n (0 counts as `Falling`).
+    /// The point's own angle bin is `round(atan2(gy, gx))` (by
+    /// [`gradient_angle_deg`]) folded into −90..89 (the normal n or −n,
+    /// whichever has cos ≥ 0); the polarity is decided at each voted angle by
+    /// the sign of g·n (0 counts as `Falling`); ρ is rounded half up (ρ is
+    /// offset by half the diagonal, so it is never negative here).
     pub fn vote(&mut self, points: &[EdgePoint]) {
         let (cx, cy) = ((self.width as f32 - 1.0) / 2.0, (self.height as f32 - 1.0) / 2.0);
         let rhos = self.rhos;
-        let half = self.rho_half as f32;
+        let half = self.rho_half as f32 + 0.5;
+        const WINDOW: usize = 2 * SPREAD as usize + 1;
         for p in points {
-            let mut a = p.gy.atan2(p.gx).to_degrees();
-            if a >= 90.0 {
-                a -= 180.0;
+            let a = gradient_angle_deg(p.gy, p.gx);
+            let folded = if a >= 90.0 {
+                a - 180.0
             } else if a < -90.0 {
-                a += 180.0;
-            }
-            let centre = (a.round() as i32 + 90).rem_euclid(ANGLES as i32);
+                a + 180.0
+            } else {
+                a
+            };
+            // First voted bin, in 0..180 (round half away from zero, then
+            // wrap: bin 180 is −90°).
+            let first = (folded.round() as i32 + 90 - SPREAD).rem_euclid(ANGLES as i32) as usize;
             let (dx, dy) = (p.x - cx, p.y - cy);
-            for k in -SPREAD..=SPREAD {
-                let bin = (centre + k).rem_euclid(ANGLES as i32) as usize;
+            for k in 0..WINDOW {
+                let mut bin = first + k;
+                if bin >= ANGLES {
+                    bin -= ANGLES;
+                }
                 let (c, s) = (self.cos[bin], self.sin[bin]);
                 let rho = dx * c + dy * s;
-                let pol = if p.gx * c + p.gy * s > 0.0 { 0 } else { 1 };
-                let r = (rho + half).round() as usize;
-                let cell = &mut self.acc[(pol * ANGLES + bin) * rhos + r];
-                *cell = cell.saturating_add(1);
+                let pol = usize::from(p.gx * c + p.gy * s <= 0.0);
+                let r = (rho + half) as usize;
+                // No overflow: a cell counts points within one pixel of one
+                // line through the plane, far fewer than 65535.
+                self.acc[(pol * ANGLES + bin) * rhos + r] += 1;
             }
         }
     }
@@ -312,5 +354,27 @@ mod tests {
         let mut peaks = Vec::new();
         v.peaks(1, 1, &mut peaks);
         assert!(peaks[0].votes <= 4 * 6, "{}", peaks[0].votes);
+    }
+
+    #[test]
+    fn the_fast_gradient_angle_is_within_a_thousandth_of_a_degree() {
+        let mut worst = 0f32;
+        for gy in (-1020..=1020).step_by(7) {
+            for gx in (-1020..=1020).step_by(5) {
+                let (x, y) = (gx as f32, gy as f32);
+                let exact = y.atan2(x).to_degrees();
+                let mut d = (gradient_angle_deg(y, x) - exact).abs();
+                if d > 180.0 {
+                    d = 360.0 - d; // ±180 are the same direction
+                }
+                worst = worst.max(d);
+            }
+        }
+        assert!(worst < 1e-3, "worst error {worst}°");
+        assert_eq!(gradient_angle_deg(0.0, 0.0), 0.0);
+        assert_eq!(gradient_angle_deg(0.0, 5.0), 0.0);
+        assert_eq!(gradient_angle_deg(5.0, 0.0), 90.0);
+        assert_eq!(gradient_angle_deg(-5.0, 0.0), -90.0);
+        assert_eq!(gradient_angle_deg(0.0, -5.0), 180.0);
     }
 }

@@ -35,10 +35,11 @@
 
 pub mod lines;
 pub mod project;
+mod worker;
 
 use std::time::Instant;
 
-use pipetrack_common::{geometry, Detection, Frame, PixelFormat, SearchHint, Segment, Stage};
+use pipetrack_common::{geometry, Detection, Frame, PixelFormat, SearchHint, Segment, Stage, StageTimings};
 use serde::{Deserialize, Serialize};
 
 use crate::kernels::{edges, filter, morphology};
@@ -201,6 +202,8 @@ impl LineHalf {
 pub struct RobustDetector {
     params: RobustParams,
     passes: [Pass; 2],
+    /// Runs the second pass beside the first (`None`: one after the other).
+    worker: Option<worker::PassWorker>,
     samples: Vec<f32>,
     /// How many passes ran on the last frame, and which one won.
     used: usize,
@@ -218,6 +221,8 @@ struct Pass {
     gx: edges::I16Plane,
     gy: edges::I16Plane,
     mag: Vec<u16>,
+    /// One row's edge-point flags (scratch for [`nms_row`]).
+    keep: Vec<u8>,
     points: Vec<EdgePoint>,
     voter: LineVoter,
     peaks: Vec<Peak>,
@@ -229,10 +234,30 @@ struct Pass {
 }
 
 impl RobustDetector {
-    /// A detector with the given parameters.
+    /// A detector with the given parameters, on the caller's thread.
     pub fn new(params: RobustParams) -> Self {
+        Self::with_threads(params, 1)
+    }
+
+    /// A detector with the given parameters that runs its two colour passes
+    /// on two threads when `threads` ≥ 2 (the caller's and one worker,
+    /// started here; the result does not depend on it). If the worker cannot
+    /// be started, it runs on the caller's thread and says so in the log.
+    pub fn with_threads(params: RobustParams, threads: usize) -> Self {
+        let worker = if threads >= 2 {
+            match worker::PassWorker::start() {
+                Ok(w) => Some(w),
+                Err(e) => {
+                    tracing::warn!("robust detector: no worker thread ({e}); running on one thread");
+                    None
+                }
+            }
+        } else {
+            None
+        };
         Self {
             params,
+            worker,
             ..Default::default()
         }
     }
@@ -284,26 +309,43 @@ impl RobustDetector {
             height: frame.meta().height,
             ..Default::default()
         };
-        let mut clock = Instant::now();
-        let mut lap = |det: &mut Detection, stage: Stage| {
-            let now = Instant::now();
-            det.timings.add(stage, (now - clock).as_secs_f32() * 1e6);
-            clock = now;
-        };
+        let mut laps = Laps::start();
         let projections = project::choose_projections(frame, &mut self.samples);
         self.used = if frame.meta().format == PixelFormat::Gray8 {
             1
         } else {
             2
         };
-        lap(&mut det, Stage::Gray);
+        laps.lap(Stage::Gray);
+        det.timings = laps.timings;
         let hint_half = hint
             .filter(|h| h.valid)
             .map(|h| half_res_hint(h, frame.width(), frame.height()));
+        let params = &self.params;
+        let search = |pass: &mut Pass, projection: &project::Projection| pass.run(params, frame, projection, hint_half);
+        let [first, second] = &mut self.passes;
+        let results = match (&mut self.worker, self.used) {
+            (Some(worker), 2) => {
+                let (a, b) = worker.join(
+                    || search(first, &projections[0]),
+                    worker::Job::new(second, params, frame, projections[1], hint_half),
+                );
+                [Some(a), Some(b)]
+            }
+            (_, 2) => [
+                Some(search(first, &projections[0])),
+                Some(search(second, &projections[1])),
+            ],
+            _ => [Some(search(first, &projections[0])), None],
+        };
+        // Stage times are summed over the passes (CPU time; with two
+        // threads the wall time is shorter). The better candidate wins; on a
+        // tie the first pass.
         let mut best: Option<(usize, Candidate)> = None;
-        for (k, (pass, projection)) in self.passes.iter_mut().zip(&projections).take(self.used).enumerate() {
-            pass.verified = 0;
-            let found = pass.search(&self.params, frame, projection, hint_half, &mut det, &mut lap);
+        for (k, (found, timings)) in results.into_iter().flatten().enumerate() {
+            for stage in Stage::ALL {
+                det.timings.add(stage, timings.us[stage as usize]);
+            }
             if let Some(c) = found {
                 let better = match &best {
                     None => true,
@@ -314,6 +356,7 @@ impl RobustDetector {
                 }
             }
         }
+        let mut laps = Laps::start();
         if let Some((k, c)) = best {
             self.chosen = k;
             if c.confidence >= self.params.min_confidence {
@@ -322,8 +365,31 @@ impl RobustDetector {
                 det.confidence = c.confidence;
             }
         }
-        lap(&mut det, Stage::Pick);
+        laps.lap(Stage::Pick);
+        det.timings.add(Stage::Pick, laps.timings.us[Stage::Pick as usize]);
         det
+    }
+}
+
+/// Per-stage time of one thread's work: each [`lap`](Self::lap) charges the
+/// time since the previous one to a stage.
+struct Laps {
+    clock: Instant,
+    timings: StageTimings,
+}
+
+impl Laps {
+    fn start() -> Self {
+        Laps {
+            clock: Instant::now(),
+            timings: StageTimings::default(),
+        }
+    }
+
+    fn lap(&mut self, stage: Stage) {
+        let now = Instant::now();
+        self.timings.add(stage, (now - self.clock).as_secs_f32() * 1e6);
+        self.clock = now;
     }
 }
 
@@ -345,6 +411,20 @@ fn rank(c: &Candidate, params: &RobustParams) -> (bool, f32) {
 }
 
 impl Pass {
+    /// [`search`](Self::search) with its own stage times.
+    fn run(
+        &mut self,
+        params: &RobustParams,
+        frame: &Frame,
+        projection: &project::Projection,
+        hint: Option<HintHalf>,
+    ) -> (Option<Candidate>, StageTimings) {
+        let mut laps = Laps::start();
+        self.verified = 0;
+        let found = self.search(params, frame, projection, hint, &mut laps);
+        (found, laps.timings)
+    }
+
     /// The search on one projection, up to the best candidate.
     fn search(
         &mut self,
@@ -352,11 +432,10 @@ impl Pass {
         frame: &Frame,
         projection: &project::Projection,
         hint: Option<HintHalf>,
-        det: &mut Detection,
-        lap: &mut impl FnMut(&mut Detection, Stage),
+        laps: &mut Laps,
     ) -> Option<Candidate> {
         project::project_downsample(frame, projection, &mut self.proj);
-        lap(det, Stage::Gray);
+        laps.lap(Stage::Gray);
         let (w, h) = (self.proj.width(), self.proj.height());
         if w < 8 || h < 8 {
             return None;
@@ -369,17 +448,19 @@ impl Pass {
         morphology::dilate3x3(&self.despeck, &mut self.morph);
         morphology::erode3x3(&self.morph, &mut self.despeck);
         filter::gaussian_blur(&self.despeck, &mut self.smooth, 5, 0.0, &mut self.blur);
-        lap(det, Stage::Smooth);
+        laps.lap(Stage::Smooth);
         self.find_edge_points(params);
-        lap(det, Stage::Edges);
+        laps.lap(Stage::Edges);
         self.voter.reset(w, h);
         self.voter.vote(&self.points);
         self.voter.finish();
         // Smoothed votes: 2 per point of a clean line.
         let min_votes = 2 * (h.min(w) as f32 * params.min_line_fraction) as u32;
         self.voter.peaks(min_votes, 2 * params.max_peaks, &mut self.peaks);
-        lap(det, Stage::Lines);
-        self.best_candidate(params, hint, &Raw { frame, projection })
+        laps.lap(Stage::Lines);
+        let best = self.best_candidate(params, hint, &Raw { frame, projection });
+        laps.lap(Stage::Pick);
+        best
     }
 
     /// Sobel on the smoothed plane, non-maximum suppression, adaptive
@@ -391,27 +472,24 @@ impl Pass {
         self.mag.clear();
         self.mag
             .extend(gx.iter().zip(gy).map(|(&a, &b)| a.unsigned_abs() + b.unsigned_abs()));
-        let nms = |mag: &[u16], gx: &[i16], gy: &[i16], i: usize| -> bool {
-            let m = mag[i];
-            let (ax, ay) = (gx[i].unsigned_abs() as u32, gy[i].unsigned_abs() as u32);
-            // Sector by tan 22.5° ≈ 0.4142 (in 1/1024 units: 424).
-            let (a, b) = if ay * 1024 < ax * 424 {
-                (mag[i - 1], mag[i + 1])
-            } else if ax * 1024 < ay * 424 {
-                (mag[i - w], mag[i + w])
-            } else if (gx[i] > 0) == (gy[i] > 0) {
-                (mag[i - w - 1], mag[i + w + 1])
-            } else {
-                (mag[i - w + 1], mag[i + w - 1])
-            };
-            m > a && m >= b
-        };
         // Threshold: a multiple of the median gradient over the whole plane
         // (mostly bed: the frame's noise and texture level), never below the
         // floor.
+        // (Four interleaved histograms, so runs of equal values do not stall
+        // on one counter.)
+        let mut hists = [[0u32; 256]; 4];
+        let mut quads = self.mag.chunks_exact(4);
+        for q in &mut quads {
+            for (h, &m) in hists.iter_mut().zip(q) {
+                h[(m >> 2).min(255) as usize] += 1;
+            }
+        }
+        for &m in quads.remainder() {
+            hists[0][(m >> 2).min(255) as usize] += 1;
+        }
         let mut hist = [0u32; 256];
-        for &m in &self.mag {
-            hist[(m >> 2).min(255) as usize] += 1;
+        for (b, n) in hist.iter_mut().enumerate() {
+            *n = hists.iter().map(|h| h[b]).sum();
         }
         let total: u32 = hist.iter().sum();
         let mut acc = 0;
@@ -427,10 +505,18 @@ impl Pass {
         let cut = (median as f32 * params.edge_median_factor) as u16;
         let thresh = cut.max(floor);
         self.points.clear();
+        self.keep.clear();
+        self.keep.resize(w, 0);
         for y in 2..h - 2 {
-            for x in 2..w - 2 {
-                let i = y * w + x;
-                if self.mag[i] >= thresh && nms(&self.mag, gx, gy, i) {
+            nms_row(&self.mag, gx, gy, w, y, thresh, &mut self.keep);
+            // Mostly zeros: look at 8 flags at a time.
+            for (c, chunk) in self.keep.chunks(8).enumerate() {
+                if chunk.iter().fold(0, |a, &k| a | k) == 0 {
+                    continue;
+                }
+                for (j, _) in chunk.iter().enumerate().filter(|(_, &k)| k != 0) {
+                    let x = 8 * c + j;
+                    let i = y * w + x;
                     self.points.push(EdgePoint {
                         x: x as f32,
                         y: y as f32,
@@ -1060,6 +1146,46 @@ const WALK_MAX_MISSES: usize = 3;
 /// The walk's direction is fitted through this many of its last centres.
 const WALK_SPAN: usize = 8;
 
+/// Marks in `keep` (length `w`; 1 = edge point) the pixels of row `y`
+/// (2 ≤ y < h − 2, columns 2..w − 2; the others are set to 0) whose
+/// magnitude `mag` (|gx| + |gy|) is at least `thresh` and a maximum along the
+/// gradient: of its two neighbours ±off in the gradient's sector, chosen by
+/// tan 22.5° ≈ 424/1024 (horizontal when |gy|·1024 < |gx|·424, vertical when
+/// |gx|·1024 < |gy|·424, else the diagonal that gx and gy's signs point
+/// along), it must exceed the one before and at least equal the one after
+/// (so a two-pixel plateau keeps one pixel). All four sectors are compared
+/// and then selected, without branches, so the loop vectorises.
+fn nms_row(mag: &[u16], gx: &[i16], gy: &[i16], w: usize, y: usize, thresh: u16, keep: &mut [u8]) {
+    let n = w - 4;
+    let row = |dy: usize, dx: usize| &mag[(y + dy - 1) * w + dx..][..n];
+    let (ul, u, ur) = (row(0, 1), row(0, 2), row(0, 3));
+    let (l, m, r) = (row(1, 1), row(1, 2), row(1, 3));
+    let (dl, d, dr) = (row(2, 1), row(2, 2), row(2, 3));
+    let gxr = &gx[y * w + 2..][..n];
+    let gyr = &gy[y * w + 2..][..n];
+    let out = &mut keep[2..][..n];
+    for x in 0..n {
+        let v = m[x];
+        let (ax, ay) = (gxr[x].unsigned_abs() as u32, gyr[x].unsigned_abs() as u32);
+        // 0/1 flags, combined arithmetically so the loop stays branch-free.
+        // (Horizontal and vertical exclude each other.)
+        let horizontal = u8::from(ay * 1024 < ax * 424);
+        let vertical = u8::from(ax * 1024 < ay * 424);
+        let diagonal = 1 - horizontal - vertical;
+        let same_sign = u8::from((gxr[x] > 0) == (gyr[x] > 0));
+        let h_max = u8::from(v > l[x]) & u8::from(v >= r[x]);
+        let v_max = u8::from(v > u[x]) & u8::from(v >= d[x]);
+        // Offset w + 1 (down-right) when the signs agree, else w − 1.
+        let d_same = u8::from(v > ul[x]) & u8::from(v >= dr[x]);
+        let d_other = u8::from(v > ur[x]) & u8::from(v >= dl[x]);
+        let d_max = (same_sign & d_same) | ((1 - same_sign) & d_other);
+        let is_max = (horizontal & h_max) | (vertical & v_max) | (diagonal & d_max);
+        out[x] = u8::from(v >= thresh) & is_max;
+    }
+    keep[..2].fill(0);
+    keep[w - 2..].fill(0);
+}
+
 /// The angle (modulo 90°, in −90..0) of a tile grid in `proj`, if there is
 /// one.
 ///
@@ -1099,7 +1225,7 @@ fn tile_grid(proj: &Plane, gx: &mut edges::I16Plane, gy: &mut edges::I16Plane) -
             let i = y * w + x;
             let m = gxd[i].unsigned_abs() as u32 + gyd[i].unsigned_abs() as u32;
             if m >= strong {
-                let a = (gyd[i] as f32).atan2(gxd[i] as f32).to_degrees();
+                let a = lines::gradient_angle_deg(gyd[i] as f32, gxd[i] as f32);
                 hist[(a.round() as i32).rem_euclid(180) as usize] += 1.0;
             }
         }
@@ -1299,4 +1425,53 @@ fn fit_line(pts: &[(f32, f32)], like: &LineHalf) -> Option<LineHalf> {
         angle: angle as f32,
         rho: rho as f32,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rule of [`nms_row`], pixel by pixel with branches.
+    fn nms_reference(mag: &[u16], gx: &[i16], gy: &[i16], w: usize, i: usize, thresh: u16) -> bool {
+        let (ax, ay) = (gx[i].unsigned_abs() as u32, gy[i].unsigned_abs() as u32);
+        let off = if ay * 1024 < ax * 424 {
+            1
+        } else if ax * 1024 < ay * 424 {
+            w
+        } else if (gx[i] > 0) == (gy[i] > 0) {
+            w + 1
+        } else {
+            w - 1
+        };
+        mag[i] >= thresh && mag[i] > mag[i - off] && mag[i] >= mag[i + off]
+    }
+
+    #[test]
+    fn nms_row_follows_its_rule_on_every_pixel() {
+        let (w, h) = (37, 11);
+        // A small LCG: gradients of every sign and sector, plateaus included.
+        let mut state = 12345u32;
+        let mut next = |m: u32| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (state >> 16) % m
+        };
+        let gx: Vec<i16> = (0..w * h).map(|_| next(41) as i16 - 20).collect();
+        let gy: Vec<i16> = (0..w * h).map(|_| next(41) as i16 - 20).collect();
+        let mag: Vec<u16> = gx
+            .iter()
+            .zip(&gy)
+            .map(|(a, b)| a.unsigned_abs() + b.unsigned_abs())
+            .collect();
+        let mut keep = vec![9u8; w];
+        let mut kept = 0;
+        for y in 2..h - 2 {
+            nms_row(&mag, &gx, &gy, w, y, 12, &mut keep);
+            for (x, &k) in keep.iter().enumerate() {
+                let want = (2..w - 2).contains(&x) && nms_reference(&mag, &gx, &gy, w, y * w + x, 12);
+                assert_eq!(k == 1, want, "pixel ({x}, {y})");
+                kept += usize::from(want);
+            }
+        }
+        assert!(kept > 10, "the data should have maxima ({kept})");
+    }
 }

@@ -115,9 +115,7 @@ pub fn choose_projections(frame: &Frame, samples: &mut Vec<f32>) -> [Projection;
             }
             y += GRID;
         }
-        let n = samples.len();
-        let mut at = |q: usize| *samples.select_nth_unstable_by(q.min(n - 1), f32::total_cmp).1;
-        let (q1, med, q3) = (at(n / 4), at(n / 2), at(3 * n / 4));
+        let (q1, med, q3) = quartiles(samples);
         Projection {
             weights,
             mean: med,
@@ -125,6 +123,26 @@ pub fn choose_projections(frame: &Frame, samples: &mut Vec<f32>) -> [Projection;
         }
     };
     [make(first), make(second)]
+}
+
+/// The values of rank ⌊n/4⌋, ⌊n/2⌋ and ⌊3n/4⌋ (0-based, ascending) of the
+/// `n` values in `v` (reordered): one selection for the median, then one in
+/// each half it leaves. `v` must not be empty.
+fn quartiles(v: &mut [f32]) -> (f32, f32, f32) {
+    let n = v.len();
+    let (lo, &mut med, hi) = v.select_nth_unstable_by(n / 2, f32::total_cmp);
+    let q1 = if n / 4 < n / 2 {
+        *lo.select_nth_unstable_by(n / 4, f32::total_cmp).1
+    } else {
+        med
+    };
+    let k3 = 3 * n / 4 - n / 2;
+    let q3 = if k3 > 0 {
+        *hi.select_nth_unstable_by(k3 - 1, f32::total_cmp).1
+    } else {
+        med
+    };
+    (q1, med, q3)
 }
 
 /// The principal direction of `c` within the plane orthogonal to `v1`
@@ -343,5 +361,16 @@ mod tests {
         assert_eq!((d.width(), d.height()), (2, 1));
         // A flat frame maps to mid-grey.
         assert!(d.data().iter().all(|&v| v == 128), "{:?}", d.data());
+    }
+
+    #[test]
+    fn quartiles_match_a_full_sort() {
+        for n in [1usize, 2, 3, 4, 5, 7, 8, 100, 1001] {
+            let v: Vec<f32> = (0..n).map(|i| ((i * 7919) % 1009) as f32 * 0.5 - 100.0).collect();
+            let mut sorted = v.clone();
+            sorted.sort_by(f32::total_cmp);
+            let want = (sorted[n / 4], sorted[n / 2], sorted[3 * n / 4]);
+            assert_eq!(quartiles(&mut v.clone()), want, "n = {n}");
+        }
     }
 }
