@@ -27,6 +27,11 @@ pub struct RecordArgs {
     /// JPEG quality of the recorded frames (1–100).
     #[arg(long, default_value_t = 80)]
     pub jpeg_quality: u8,
+    /// Record the frames' exact pixels (foxglove.RawImage) instead of JPEG,
+    /// so that a replay reproduces the run (about 1.2 MB per 640×480 frame
+    /// before zstd).
+    #[arg(long)]
+    pub raw: bool,
 }
 
 /// Records until Ctrl-C, SIGTERM or the duration; prints one line when the
@@ -54,6 +59,7 @@ pub fn run(args: &RecordArgs) -> Result<(), String> {
     opts.topics = topics;
     opts.only = args.topics.clone();
     opts.jpeg_quality = args.jpeg_quality;
+    opts.raw_images = args.raw;
     opts.duration = args.duration.map(Duration::from_secs_f64);
     let (prefix, out) = (opts.topics.prefix.clone(), args.out.display().to_string());
     let stats = pipetrack_recorder::record(

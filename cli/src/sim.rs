@@ -42,6 +42,10 @@ pub struct SimArgs {
     /// process; not with --inprocess).
     #[arg(long, value_name = "FILE.mcap", conflicts_with = "inprocess")]
     pub record: Option<PathBuf>,
+    /// With --record: record the frames' exact pixels (foxglove.RawImage)
+    /// instead of JPEG, so that `pipetrack replay` can reproduce the run.
+    #[arg(long, requires = "record")]
+    pub record_raw: bool,
     /// Directory of the pipetrack-<stage> binaries (default: beside this one).
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
@@ -138,6 +142,7 @@ pub fn run(args: &SimArgs) -> Result<(), String> {
                         p.clone()
                     }
                 }),
+                record_raw: args.record_raw,
                 ..LiveOptions::default()
             };
             let r: LiveReport = pipetrack_sim::run_live(sc, &opts, &mut std::io::stderr(), &mut progress)?;

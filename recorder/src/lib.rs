@@ -6,7 +6,7 @@
 //! # What is written (channel ← topic, schema)
 //! | channel | from | encoding |
 //! |---|---|---|
-//! | `/camera/image` | `frames` | `foxglove.CompressedImage` (JPEG, quality in [`RecordOptions::jpeg_quality`]) as JSON, data base64 |
+//! | `/camera/image` | `frames` | `foxglove.CompressedImage` (JPEG, quality in [`RecordOptions::jpeg_quality`]) or, with [`RecordOptions::raw_images`], `foxglove.RawImage` (the exact pixels, for replays that must reproduce a run), as JSON, data base64 |
 //! | `/camera/annotations` | `detections` + `track` | `foxglove.ImageAnnotations` as JSON: the detected edges (green), the filtered axis (magenta), the image centre lines (yellow) |
 //! | `/pipetrack/detection` | `detections` | `pipetrack.Detection` JSON |
 //! | `/pipetrack/track` | `track` | `pipetrack.TrackState` JSON |
@@ -24,7 +24,7 @@
 //! # Never slowing the pipeline
 //! The recorder is one more subscriber: a slow one only loses its own
 //! samples (every topic overflows safely). JPEG encoding runs in its own
-//! thread behind a queue of one frame: a frame that arrives while the
+//! (or raw-image) encoding runs in its own thread behind a queue of one frame: a frame that arrives while the
 //! previous one is still encoding is dropped and counted
 //! ([`RecordStats::frames_dropped`]); state messages are small and written
 //! at once, never dropped by the recorder (their queues hold 4 samples, the
@@ -69,6 +69,10 @@ pub struct RecordOptions {
     pub only: Vec<String>,
     /// JPEG quality of the recorded frames, 1–100. Default 80.
     pub jpeg_quality: u8,
+    /// Record frames as `foxglove.RawImage` (lossless, about 1.2 MB of
+    /// JSON per 640×480 frame before compression) instead of JPEG.
+    /// Default false.
+    pub raw_images: bool,
     /// Close the current chunk at least this often. Default 1 s.
     pub flush_every: Duration,
     /// Stop after this long; `None`: until `stop` says so.
@@ -83,6 +87,7 @@ impl RecordOptions {
             topics: TopicsConfig::default(),
             only: Vec::new(),
             jpeg_quality: 80,
+            raw_images: false,
             flush_every: Duration::from_secs(1),
             duration: None,
         }
@@ -260,13 +265,17 @@ struct Channels {
     truth: u16,
 }
 
-fn channels(w: &mut Mcap) -> Result<Channels, String> {
+fn channels(w: &mut Mcap, raw_images: bool) -> Result<Channels, String> {
     let e = |e: mcap::McapError| e.to_string();
     let mut channel = |schema: &str, body: &str, topic: &str| -> Result<u16, String> {
         let id = w.add_schema(schema, "jsonschema", body.as_bytes()).map_err(e)?;
         w.add_channel(id, topic, "json", &BTreeMap::new()).map_err(e)
     };
-    let image = channel("foxglove.CompressedImage", schemas::COMPRESSED_IMAGE, "/camera/image")?;
+    let image = if raw_images {
+        channel("foxglove.RawImage", schemas::RAW_IMAGE, "/camera/image")?
+    } else {
+        channel("foxglove.CompressedImage", schemas::COMPRESSED_IMAGE, "/camera/image")?
+    };
     let annotations = channel(
         "foxglove.ImageAnnotations",
         schemas::IMAGE_ANNOTATIONS,
@@ -308,6 +317,11 @@ struct Out {
 impl Out {
     /// Writes `v` on `channel` at `log_time`; a failed write is logged.
     fn put(&mut self, channel: u16, log_time: u64, v: &Value) {
+        self.put_bytes(channel, log_time, v.to_string().as_bytes());
+    }
+
+    /// Writes the message `data` on `channel` at `log_time`.
+    fn put_bytes(&mut self, channel: u16, log_time: u64, data: &[u8]) {
         let seq = self.seqs.entry(channel).or_insert(0);
         *seq += 1;
         let header = mcap::records::MessageHeader {
@@ -316,19 +330,17 @@ impl Out {
             log_time,
             publish_time: monotonic_ns(),
         };
-        match self.w.write_to_known_channel(&header, v.to_string().as_bytes()) {
+        match self.w.write_to_known_channel(&header, data) {
             Ok(()) => self.stats.messages += 1,
             Err(err) => tracing::warn!("cannot write a message: {err}"),
         }
     }
 
-    /// Writes an encoded frame as a `foxglove.CompressedImage`.
+    /// Writes an encoded frame (the image message's JSON).
     fn image(&mut self, (seq, ts, r): (u64, u64, Result<Vec<u8>, String>)) {
         match r {
-            Ok(jpeg) => {
-                let data = base64::engine::general_purpose::STANDARD.encode(&jpeg);
-                let v = json!({"timestamp": stamp(ts), "frame_id": "camera", "format": "jpeg", "data": data});
-                self.put(self.image, ts, &v);
+            Ok(json) => {
+                self.put_bytes(self.image, ts, &json);
                 self.stats.frames_written += 1;
             }
             Err(err) => {
@@ -349,36 +361,59 @@ struct RawFrame {
     pixels: Vec<u8>,
 }
 
-/// Encodes frames to JPEG in a thread; `send` hands it one if it is idle.
+/// Encodes frames in a thread (JPEG in a `foxglove.CompressedImage`, or a
+/// `foxglove.RawImage`, as the message's JSON); `send` hands it one if it is
+/// idle.
 struct Encoder {
     tx: Option<crossbeam::channel::Sender<RawFrame>>,
     rx: crossbeam::channel::Receiver<(u64, u64, Result<Vec<u8>, String>)>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
+/// The `foxglove.CompressedImage` (JPEG at `quality`) or, with `raw`, the
+/// `foxglove.RawImage` message of `f`, as JSON bytes.
+fn image_message(f: &RawFrame, quality: u8, raw: bool) -> Result<Vec<u8>, String> {
+    let b64 = |data: &[u8]| base64::engine::general_purpose::STANDARD.encode(data);
+    let v = if raw {
+        let encoding = match f.format {
+            PixelFormat::Rgb8 => "rgb8",
+            PixelFormat::Bgr8 => "bgr8",
+            PixelFormat::Gray8 => "mono8",
+        };
+        json!({
+            "timestamp": stamp(f.timestamp_ns), "frame_id": "camera",
+            "width": f.width, "height": f.height, "encoding": encoding,
+            "step": f.width as usize * f.format.bytes_per_pixel(), "data": b64(&f.pixels),
+        })
+    } else {
+        let colour = match f.format {
+            PixelFormat::Gray8 => image::ExtendedColorType::L8,
+            _ => image::ExtendedColorType::Rgb8,
+        };
+        let mut jpeg = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality)
+            .encode(&f.pixels, f.width, f.height, colour)
+            .map_err(|e| e.to_string())?;
+        json!({"timestamp": stamp(f.timestamp_ns), "frame_id": "camera", "format": "jpeg", "data": b64(&jpeg)})
+    };
+    Ok(v.to_string().into_bytes())
+}
+
 impl Encoder {
-    fn new(quality: u8) -> Encoder {
+    fn new(quality: u8, raw: bool) -> Encoder {
         let (tx, in_rx) = crossbeam::channel::bounded::<RawFrame>(1);
         let (out_tx, rx) = crossbeam::channel::unbounded();
         let thread = std::thread::Builder::new()
-            .name("jpeg".into())
+            .name("image-encoder".into())
             .spawn(move || {
                 while let Ok(f) = in_rx.recv() {
-                    let colour = match f.format {
-                        PixelFormat::Gray8 => image::ExtendedColorType::L8,
-                        _ => image::ExtendedColorType::Rgb8,
-                    };
-                    let mut jpeg = Vec::new();
-                    let r = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality)
-                        .encode(&f.pixels, f.width, f.height, colour)
-                        .map(|_| jpeg)
-                        .map_err(|e| e.to_string());
+                    let r = image_message(&f, quality, raw);
                     if out_tx.send((f.seq, f.timestamp_ns, r)).is_err() {
                         break;
                     }
                 }
             })
-            .expect("cannot start the JPEG thread");
+            .expect("cannot start the image encoder thread");
         Encoder {
             tx: Some(tx),
             rx,
@@ -416,7 +451,7 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
         .library("pipetrack-recorder")
         .create(BufWriter::new(file))
         .map_err(e)?;
-    let ch = channels(&mut w)?;
+    let ch = channels(&mut w, opts.raw_images)?;
 
     let iox = opts.topics.iceoryx2().map_err(|e| e.to_string())?;
     let own = format!("recorder-{}", std::process::id());
@@ -465,7 +500,7 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
         stats: RecordStats::default(),
         image: ch.image,
     };
-    let mut encoder = Encoder::new(opts.jpeg_quality.clamp(1, 100));
+    let mut encoder = Encoder::new(opts.jpeg_quality.clamp(1, 100), opts.raw_images);
     let mut last_frame_seq: Option<u64> = None;
     let mut last_track: Option<TrackState> = None;
     let started = Instant::now();

@@ -18,6 +18,22 @@ pub const COMPRESSED_IMAGE: &str = r#"{
   }
 }"#;
 
+/// `foxglove.RawImage`.
+pub const RAW_IMAGE: &str = r#"{
+  "title": "foxglove.RawImage",
+  "description": "A raw image",
+  "type": "object",
+  "properties": {
+    "timestamp": {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
+    "frame_id": {"type": "string"},
+    "width": {"type": "integer", "minimum": 0},
+    "height": {"type": "integer", "minimum": 0},
+    "encoding": {"type": "string", "description": "rgb8, bgr8 or mono8"},
+    "step": {"type": "integer", "minimum": 0, "description": "bytes per row"},
+    "data": {"type": "string", "contentEncoding": "base64"}
+  }
+}"#;
+
 /// `foxglove.ImageAnnotations` (points annotations only are written).
 pub const IMAGE_ANNOTATIONS: &str = r##"{
   "title": "foxglove.ImageAnnotations",
@@ -139,6 +155,7 @@ mod tests {
     fn every_schema_is_json_with_a_title() {
         for s in [
             super::COMPRESSED_IMAGE,
+            super::RAW_IMAGE,
             super::IMAGE_ANNOTATIONS,
             super::DETECTION,
             super::TRACK_STATE,

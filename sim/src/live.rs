@@ -108,6 +108,9 @@ pub struct LiveOptions {
     /// process, started before the first frame, stopped with SIGTERM after
     /// the last). Default none.
     pub record: Option<PathBuf>,
+    /// Record the frames' exact pixels (`pipetrack record --raw`) instead of
+    /// JPEG. Default false.
+    pub record_raw: bool,
 }
 
 impl Default for LiveOptions {
@@ -123,6 +126,7 @@ impl Default for LiveOptions {
             processing_latency_s: 0.01,
             keep_trace: true,
             record: None,
+            record_raw: false,
         }
     }
 }
@@ -349,7 +353,12 @@ fn legs_of(legs: &pipetrack_fakelegs::FakeLegs) -> Option<(Instant, [LegSetpoint
 
 /// Starts `pipetrack record` (beside the stage binaries) on the run's
 /// topics and waits until it has subscribed (its first stdout line).
-fn start_recorder(sup: &SupervisorConfig, config: &std::path::Path, out: &std::path::Path) -> Result<Child, String> {
+fn start_recorder(
+    sup: &SupervisorConfig,
+    config: &std::path::Path,
+    out: &std::path::Path,
+    raw: bool,
+) -> Result<Child, String> {
     use std::io::BufRead;
     use std::os::unix::process::CommandExt;
     let bin = sup.bin_dir()?.join("pipetrack");
@@ -359,6 +368,7 @@ fn start_recorder(sup: &SupervisorConfig, config: &std::path::Path, out: &std::p
         .arg(config)
         .arg("--out")
         .arg(out)
+        .args(raw.then_some("--raw"))
         .stdin(Stdio::null())
         .stdout(Stdio::piped());
     // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
@@ -499,7 +509,7 @@ pub fn run_live(
     }
     let restarts_at_start = fleet.restarts();
     let mut recorder = match &opts.record {
-        Some(out) => Some(start_recorder(&sup, &config_path, out)?),
+        Some(out) => Some(start_recorder(&sup, &config_path, out, opts.record_raw)?),
         None => None,
     };
 
