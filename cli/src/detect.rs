@@ -1,4 +1,5 @@
-//! `pipetrack detect`: the detector on image files.
+//! `pipetrack detect`: the detector on image files and recordings (see
+//! [`crate::inputs`]).
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -83,10 +84,10 @@ pub fn run(args: &DetectArgs) -> Result<usize, String> {
         )
         .map_err(io_err)?;
     }
-    for path in &args.files {
-        let name = path.display().to_string();
+    for input in crate::inputs::inputs(&args.files) {
+        let name = input.name;
         progress.set_message(name.clone());
-        match pipetrack_eval::load_frame(path) {
+        match input.frame {
             Err(e) => {
                 failed += 1;
                 tracing::warn!(file = %name, error = %e, "skipped");
@@ -122,7 +123,7 @@ pub fn run(args: &DetectArgs) -> Result<usize, String> {
                 }
                 if let Some(dir) = &args.overlay {
                     let img = overlay::draw_detection(&frame, &det);
-                    let target = overlay_path(dir, path);
+                    let target = overlay_path(dir, &input.stem);
                     if let Err(e) = img.save(&target) {
                         failed += 1;
                         tracing::warn!(file = %target.display(), error = %e, "cannot write overlay");
@@ -130,18 +131,16 @@ pub fn run(args: &DetectArgs) -> Result<usize, String> {
                 }
             }
         }
-        progress.inc(1);
+        if input.ends_path {
+            progress.inc(1);
+        }
     }
     progress.finish_and_clear();
     Ok(failed)
 }
 
-/// `DIR/<file stem>.png`.
-pub fn overlay_path(dir: &Path, input: &Path) -> PathBuf {
-    let stem = input
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "frame".into());
+/// `DIR/<stem>.png`.
+pub fn overlay_path(dir: &Path, stem: &str) -> PathBuf {
     dir.join(format!("{stem}.png"))
 }
 

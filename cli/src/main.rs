@@ -11,8 +11,10 @@ mod bench;
 mod detect;
 mod eval;
 mod fake_legs;
+mod inputs;
 mod overlay;
 mod record;
+mod replay;
 mod sim;
 mod synth;
 mod track;
@@ -37,7 +39,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Detect the pipe in image files, one result per file, in order.
+    /// Detect the pipe in image files (and the frames of MCAP recordings), one result per frame, in order.
     Detect {
         /// Print one JSON object per image (the contract in docs/CONVENTIONS.md).
         #[arg(long)]
@@ -51,7 +53,8 @@ enum Command {
         /// Config file (TOML); its [vision] section sets the detector's parameters.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        /// Image files (PNG or JPEG; colour or grayscale; any size).
+        /// Image files (PNG or JPEG; colour or grayscale; any size) or
+        /// recordings (FILE.mcap: each recorded frame, named FILE.mcap#k).
         #[arg(required = true, value_name = "IMAGE")]
         images: Vec<PathBuf>,
     },
@@ -75,6 +78,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Record the topics of a running pipetrack (or of `pipetrack sim`) to an MCAP file.
     Record(record::RecordArgs),
+    /// Re-run vision and the tracker on a recording (made with --raw) and check that they reproduce its detections and track states.
+    Replay(replay::ReplayArgs),
 }
 
 /// Loads the `[vision]` section of a config file (defaults for what it omits).
@@ -142,6 +147,7 @@ fn main() -> ExitCode {
         Command::Status(args) => up::status(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Record(args) => record::run(&args),
+        Command::Replay(args) => replay::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

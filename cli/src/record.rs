@@ -60,6 +60,10 @@ pub fn run(args: &RecordArgs) -> Result<(), String> {
     opts.only = args.topics.clone();
     opts.jpeg_quality = args.jpeg_quality;
     opts.raw_images = args.raw;
+    if let Some(path) = &args.config {
+        opts.config_text =
+            Some(std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?);
+    }
     opts.duration = args.duration.map(Duration::from_secs_f64);
     let (prefix, out) = (opts.topics.prefix.clone(), args.out.display().to_string());
     let stats = pipetrack_recorder::record(

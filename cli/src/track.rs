@@ -1,10 +1,12 @@
 //! `pipetrack track`: detector and tracker in one process over image files
-//! taken as consecutive frames.
+//! taken as consecutive frames, or over recorded frames (see
+//! [`crate::inputs`]).
 //!
-//! Frame i of the list (0-based, counting files that fail to load) has
+//! Frame i of the list (0-based, counting inputs that fail to load) has
 //! sequence number i and timestamp `round(i / fps × 10⁹)` ns, so a file that
 //! cannot be read is a dropped frame: the tracker predicts across the gap at
-//! the next good one. Each frame is detected with the search hint of the
+//! the next good one. A recorded frame keeps its recorded capture time and
+//! its index in its recording. Each frame is detected with the search hint of the
 //! tracker's previous state, then fed to the tracker.
 
 use std::io::Write;
@@ -39,7 +41,8 @@ pub struct TrackArgs {
     /// Config file (TOML): its [vision] section sets the detector, its [tracker] section the tracker.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Image files, in frame order (PNG or JPEG; colour or grayscale).
+    /// Image files, in frame order (PNG or JPEG; colour or grayscale), or
+    /// recordings (FILE.mcap from `pipetrack record`: their frames in order).
     #[arg(required = true, value_name = "IMAGE")]
     images: Vec<PathBuf>,
 }
@@ -131,10 +134,13 @@ pub fn run(args: &TrackArgs) -> Result<usize, String> {
         )
         .map_err(io_err)?;
     }
-    for (i, path) in args.images.iter().enumerate() {
-        let name = path.display().to_string();
+    for (i, input) in crate::inputs::inputs(&args.images).enumerate() {
+        let name = input.name;
         progress.set_message(name.clone());
-        let mut frame = match pipetrack_eval::load_frame(path) {
+        if input.ends_path {
+            progress.inc(1);
+        }
+        let mut frame = match input.frame {
             Ok(f) => f,
             Err(e) => {
                 failed += 1;
@@ -146,12 +152,13 @@ pub fn run(args: &TrackArgs) -> Result<usize, String> {
                 } else {
                     writeln!(out, "{name:<40} error: {e}").map_err(io_err)?;
                 }
-                progress.inc(1);
                 continue;
             }
         };
-        frame.meta.seq = i as u64;
-        frame.meta.timestamp_ns = (i as f64 / args.fps * 1e9).round() as u64;
+        if !input.recorded {
+            frame.meta.seq = i as u64;
+            frame.meta.timestamp_ns = (i as f64 / args.fps * 1e9).round() as u64;
+        }
         let hint = tracker.state().hint;
         let clock = Instant::now();
         let det = detector.detect(&frame.view(), Some(&hint));
@@ -182,13 +189,12 @@ pub fn run(args: &TrackArgs) -> Result<usize, String> {
         if let Some(dir) = &args.overlay {
             let mut img = overlay::draw_detection(&frame, &det);
             overlay::draw_track(&mut img, &state);
-            let target = overlay_path(dir, path);
+            let target = overlay_path(dir, &input.stem);
             if let Err(e) = img.save(&target) {
                 failed += 1;
                 tracing::warn!(file = %target.display(), error = %e, "cannot write overlay");
             }
         }
-        progress.inc(1);
     }
     progress.finish_and_clear();
     Ok(failed)

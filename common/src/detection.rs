@@ -107,7 +107,7 @@ impl StageTimings {
 /// zero-copy message.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("pipetrack.Detection.v1")]
+#[type_name("pipetrack.Detection.v2")]
 pub struct Detection {
     /// Sequence number of the frame this is about.
     pub seq: u64,
@@ -130,6 +130,9 @@ pub struct Detection {
     pub confidence: f32,
     /// Per-stage time.
     pub timings: StageTimings,
+    /// The search hint the detector was given (`valid` false: none), so a
+    /// recorded frame can be detected again exactly as it was.
+    pub hint: SearchHint,
 }
 
 /// Where the tracker expects the pipe in the next frame. The detector searches

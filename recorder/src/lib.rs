@@ -35,7 +35,8 @@
 //! so a recorder killed mid-run leaves every message up to the last flush
 //! readable by a streaming reader (`mcap.stream_reader`, Foxglove); the
 //! summary (index, statistics) is written when it stops cleanly, with a
-//! `pipetrack.recorder` metadata record of its counters. `mcap recover
+//! `pipetrack.recorder` metadata record of its counters. The configuration
+//! the system ran with, when given, is the attachment `config.toml`. `mcap recover
 //! IN -o OUT` (the mcap CLI) rewrites such a file with a full summary.
 
 use std::collections::BTreeMap;
@@ -54,6 +55,7 @@ use pipetrack_common::topics::{
 use pipetrack_common::{Detection, MotionCommand, PixelFormat, Stage, TrackState};
 use serde_json::{json, Value};
 
+pub mod read;
 pub mod schemas;
 
 /// How to record.
@@ -77,6 +79,10 @@ pub struct RecordOptions {
     pub flush_every: Duration,
     /// Stop after this long; `None`: until `stop` says so.
     pub duration: Option<Duration>,
+    /// The configuration the recorded system runs with (TOML text), stored
+    /// in the file as the attachment [`read::CONFIG_ATTACHMENT`] so that a
+    /// replay uses the same parameters. Default none.
+    pub config_text: Option<String>,
 }
 
 impl RecordOptions {
@@ -90,6 +96,7 @@ impl RecordOptions {
             raw_images: false,
             flush_every: Duration::from_secs(1),
             duration: None,
+            config_text: None,
         }
     }
 
@@ -140,6 +147,9 @@ pub fn detection_json(d: &Detection) -> Value {
         "edges": d.edges.iter().map(|e| json!([e.x1, e.y1, e.x2, e.y2])).collect::<Vec<_>>(),
         "angle_deg": d.angle_deg, "offset_px": d.offset_px, "width_px": d.width_px,
         "confidence": d.confidence, "timings_us": timings,
+        "hint": {"valid": d.hint.valid, "angle_deg": d.hint.angle_deg, "offset_px": d.hint.offset_px,
+                 "width_px": d.hint.width_px, "angle_tol_deg": d.hint.angle_tol_deg,
+                 "offset_tol_px": d.hint.offset_tol_px},
     })
 }
 
@@ -352,13 +362,13 @@ impl Out {
 }
 
 /// One frame for the encoder thread: pixels copied out of shared memory.
-struct RawFrame {
-    seq: u64,
-    timestamp_ns: u64,
-    width: u32,
-    height: u32,
-    format: PixelFormat,
-    pixels: Vec<u8>,
+pub(crate) struct RawFrame {
+    pub(crate) seq: u64,
+    pub(crate) timestamp_ns: u64,
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) format: PixelFormat,
+    pub(crate) pixels: Vec<u8>,
 }
 
 /// Encodes frames in a thread (JPEG in a `foxglove.CompressedImage`, or a
@@ -372,7 +382,7 @@ struct Encoder {
 
 /// The `foxglove.CompressedImage` (JPEG at `quality`) or, with `raw`, the
 /// `foxglove.RawImage` message of `f`, as JSON bytes.
-fn image_message(f: &RawFrame, quality: u8, raw: bool) -> Result<Vec<u8>, String> {
+pub(crate) fn image_message(f: &RawFrame, quality: u8, raw: bool) -> Result<Vec<u8>, String> {
     let b64 = |data: &[u8]| base64::engine::general_purpose::STANDARD.encode(data);
     let v = if raw {
         let encoding = match f.format {
@@ -390,9 +400,17 @@ fn image_message(f: &RawFrame, quality: u8, raw: bool) -> Result<Vec<u8>, String
             PixelFormat::Gray8 => image::ExtendedColorType::L8,
             _ => image::ExtendedColorType::Rgb8,
         };
+        // JPEG knows RGB, not BGR.
+        let swapped: Vec<u8>;
+        let pixels = if f.format == PixelFormat::Bgr8 {
+            swapped = f.pixels.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect();
+            &swapped
+        } else {
+            &f.pixels
+        };
         let mut jpeg = Vec::new();
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, quality)
-            .encode(&f.pixels, f.width, f.height, colour)
+            .encode(pixels, f.width, f.height, colour)
             .map_err(|e| e.to_string())?;
         json!({"timestamp": stamp(f.timestamp_ns), "frame_id": "camera", "format": "jpeg", "data": b64(&jpeg)})
     };
@@ -435,6 +453,48 @@ impl Encoder {
     }
 }
 
+/// Writes `frames` as a recording holding only `/camera/image` (raw or
+/// JPEG at quality 90), each at its `meta.timestamp_ns`: for tests, and
+/// for making a replayable file out of frames from elsewhere.
+///
+/// Errors: the file cannot be written, a frame cannot be encoded.
+pub fn write_frames(path: &std::path::Path, frames: &[pipetrack_common::FrameBuf], raw: bool) -> Result<(), String> {
+    let e = |e: mcap::McapError| format!("{}: {e}", path.display());
+    let file = File::create(path).map_err(|err| format!("cannot create {}: {err}", path.display()))?;
+    let mut w: Mcap = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .library("pipetrack-recorder")
+        .create(BufWriter::new(file))
+        .map_err(e)?;
+    let ch = channels(&mut w, raw)?;
+    for (k, f) in frames.iter().enumerate() {
+        let meta = f.meta;
+        let row = meta.row_bytes();
+        let pixels: Vec<u8> = (0..meta.height as usize)
+            .flat_map(|y| &f.data[y * meta.stride as usize..][..row])
+            .copied()
+            .collect();
+        let raw_frame = RawFrame {
+            seq: meta.seq,
+            timestamp_ns: meta.timestamp_ns,
+            width: meta.width,
+            height: meta.height,
+            format: meta.format,
+            pixels,
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id: ch.image,
+            sequence: k as u32,
+            log_time: meta.timestamp_ns,
+            publish_time: meta.timestamp_ns,
+        };
+        w.write_to_known_channel(&header, &image_message(&raw_frame, 90, raw)?)
+            .map_err(e)?;
+    }
+    w.finish().map_err(e)?;
+    Ok(())
+}
+
 /// Records until `stop()` returns true, the duration has passed or a
 /// termination signal arrives; calls `ready()` once every subscription
 /// exists (anything published from then on is recorded).
@@ -452,6 +512,17 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
         .create(BufWriter::new(file))
         .map_err(e)?;
     let ch = channels(&mut w, opts.raw_images)?;
+    if let Some(text) = &opts.config_text {
+        let now = monotonic_ns();
+        w.attach(&mcap::Attachment {
+            log_time: now,
+            create_time: now,
+            name: read::CONFIG_ATTACHMENT.into(),
+            media_type: "application/toml".into(),
+            data: std::borrow::Cow::Borrowed(text.as_bytes()),
+        })
+        .map_err(e)?;
+    }
 
     let iox = opts.topics.iceoryx2().map_err(|e| e.to_string())?;
     let own = format!("recorder-{}", std::process::id());

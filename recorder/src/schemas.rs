@@ -69,7 +69,8 @@ pub const DETECTION: &str = r#"{
     "width": {"type": "integer"}, "height": {"type": "integer"}, "found": {"type": "boolean"},
     "edges": {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}, "description": "[x1, y1, x2, y2] of each edge, pixels"},
     "angle_deg": {"type": "number"}, "offset_px": {"type": "number"}, "width_px": {"type": "number"},
-    "confidence": {"type": "number"}, "timings_us": {"type": "object", "additionalProperties": {"type": "number"}}
+    "confidence": {"type": "number"}, "timings_us": {"type": "object", "additionalProperties": {"type": "number"}},
+    "hint": {"type": "object", "description": "the search hint the detector was given (valid false: none)"}
   }
 }"#;
 

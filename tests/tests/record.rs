@@ -11,6 +11,9 @@
 //! after installing it: then a missing library fails the test.
 //! The simulator stops the recorder and every stage it started, also when
 //! the run fails; the file is removed at the end.
+//!
+//! Then a raw recording replayed by `pipetrack replay` (this one needs no
+//! Python).
 
 use std::path::Path;
 use std::process::Command;
@@ -74,4 +77,68 @@ fn a_recorded_simulation_reads_back_with_the_mcap_python_library() {
         "the recorder dropped too many frames: {images} of {}",
         r.run.frames
     );
+}
+
+/// A `--fast` simulation recorded with raw frames, replayed by `pipetrack
+/// replay` (vision with each frame's recorded hint, then the tracker, with
+/// the configuration stored in the file): every detection and every track
+/// state comes out exactly as the live run recorded it. `pipetrack detect`
+/// reads the same file, one result per recorded frame.
+#[test]
+fn a_raw_recording_replays_to_the_same_detections_and_track() {
+    let sc = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/scenarios/pool-current.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("pipetrack-replaytest-{}", std::process::id()));
+    let file = dir.join("run.mcap");
+    std::fs::create_dir_all(&dir).unwrap();
+    let opts = LiveOptions {
+        pacing: Pacing::Fast,
+        duration_s: Some(5.0),
+        bin_dir: Some(pipetrack_tests::stage_bin_dir().to_path_buf()),
+        work_dir: dir.join("stages"),
+        keep_trace: false,
+        frame_timeout: Duration::from_secs(5),
+        record: Some(file.clone()),
+        record_raw: true,
+        ..LiveOptions::default()
+    };
+    let r = run_live(&sc, &opts, &mut std::io::stderr(), &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    let pipetrack = pipetrack_tests::stage_bin_dir().join("pipetrack");
+    let out = Command::new(&pipetrack)
+        .arg("replay")
+        .arg(&file)
+        .arg("--json")
+        .output()
+        .expect("run pipetrack replay");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let detect = Command::new(&pipetrack)
+        .arg("detect")
+        .arg("--json")
+        .arg(&file)
+        .output()
+        .expect("run pipetrack detect");
+    let _ = std::fs::remove_dir_all(&dir);
+    eprintln!("{stdout}{stderr}");
+    assert!(out.status.success(), "pipetrack replay failed: {stdout}{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    let n = |k: &str| v[k].as_u64().unwrap_or_else(|| panic!("no {k} in {v}"));
+    assert_eq!(v["parameters"], "recording", "the stored configuration is used");
+    assert_eq!(v["images"], "raw");
+    // Every frame of the run was detected live; the recorder may drop
+    // images (counted): the rest are compared.
+    assert_eq!(n("detections_compared") + n("detections_without_image"), r.run.frames as u64);
+    assert!(n("detections_compared") as f64 >= 0.5 * r.run.frames as f64, "{v}");
+    assert_eq!(n("detections_identical"), n("detections_compared"), "{v}");
+    assert_eq!(n("tracks_compared"), r.run.frames as u64, "{v}");
+    assert_eq!(n("tracks_identical"), n("tracks_compared"), "{v}");
+    // detect: one line per recorded frame, named FILE.mcap#k.
+    assert!(detect.status.success(), "{}", String::from_utf8_lossy(&detect.stderr));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&detect.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len() as u64, n("frames"));
+    assert!(lines[0]["file"].as_str().unwrap().ends_with("run.mcap#0"), "{}", lines[0]);
+    assert!(lines.iter().filter(|l| l["pipe_found"] == true).count() as f64 >= 0.9 * lines.len() as f64);
 }

@@ -57,8 +57,36 @@ struct Pipeline {
 }
 
 impl Pipeline {
-    /// Writes the config into a fresh temp dir and starts the supervisor.
+    /// Writes the config into a fresh temp dir and starts the supervisor,
+    /// with the synthetic camera of [`camera`].
     fn start(name: &str) -> Pipeline {
+        let c = camera();
+        let capture = format!(
+            r#"
+[capture]
+source = "synthetic"
+fps = 30.0
+
+[capture.synthetic]
+width = {w}
+height = {h}
+seed = {seed}
+offset_amplitude_px = {oa}
+angle_amplitude_deg = {aa}
+period_s = {p}
+"#,
+            w = c.width,
+            h = c.height,
+            seed = c.seed,
+            oa = c.offset_amplitude_px,
+            aa = c.angle_amplitude_deg,
+            p = c.period_s,
+        );
+        Self::start_with(name, &capture)
+    }
+
+    /// [`start`](Self::start) with `capture` as the `[capture]` sections.
+    fn start_with(name: &str, capture: &str) -> Pipeline {
         let prefix = prefix(name);
         let dir = std::env::temp_dir().join(format!("pipetrack-system-{prefix}"));
         let _ = std::fs::remove_dir_all(&dir);
@@ -79,19 +107,7 @@ stop_timeout_ms = 1500
 fake_legs = true
 show_every_ms = 0
 log_dir = "{log}"
-
-[capture]
-source = "synthetic"
-fps = 30.0
-
-[capture.synthetic]
-width = {w}
-height = {h}
-seed = {seed}
-offset_amplitude_px = {oa}
-angle_amplitude_deg = {aa}
-period_s = {p}
-
+{capture}
 [camera]
 width = {w}
 height = {h}
@@ -102,10 +118,6 @@ track_timeout_ms = 200
             log = dir.join("logs").display(),
             w = c.width,
             h = c.height,
-            seed = c.seed,
-            oa = c.offset_amplitude_px,
-            aa = c.angle_amplitude_deg,
-            p = c.period_s,
         );
         let cfg_path = dir.join("pipetrack.toml");
         std::fs::write(&cfg_path, config).unwrap();
@@ -255,6 +267,51 @@ fn wait_until_following(obs: &Observer, p: &Pipeline, timeout: Duration) {
         std::thread::sleep(Duration::from_millis(2));
     }
     assert!(follow && ok_legs, "not following within {timeout:?}\n{}", p.logs());
+}
+
+#[test]
+fn a_recorded_dive_replays_through_the_running_stages() {
+    // One sway period of the test camera (4 s, 120 frames, JPEG as
+    // `pipetrack record` writes by default), so that looping it is seamless.
+    let cam = camera();
+    let mut source = pipetrack_capture::synthetic::SyntheticSource::new(&cam, 30.0);
+    let n = (cam.period_s * 30.0).round() as u64;
+    let frames: Vec<_> = (0..n)
+        .map(|k| {
+            let t = 100.0 + k as f64 / 30.0;
+            let mut f = source.render_at(t, k).frame.clone();
+            f.meta.timestamp_ns = (t * 1e9) as u64;
+            f
+        })
+        .collect();
+    let dir = std::env::temp_dir().join(format!("pipetrack-replaytest-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("dive.mcap");
+    pipetrack_recorder::write_frames(&file, &frames, false).unwrap();
+    let capture = format!(
+        "\n[capture]\nsource = \"replay\"\n\n[capture.replay]\npath = \"{}\"\nrealtime = true\nlooped = true\n",
+        file.display()
+    );
+    let p = Pipeline::start_with("replay", &capture);
+    let obs = Observer::new(&p.prefix);
+    wait_until_following(&obs, &p, Duration::from_secs(15));
+    // 4 s of replay: commands at the recording's rate, the track on the pipe.
+    let until = Instant::now() + Duration::from_secs(4);
+    let (mut commands, mut tracking, mut tracks) = (0, 0, 0);
+    while Instant::now() < until {
+        while let Ok(Some(_)) = obs.commands.receive() {
+            commands += 1;
+        }
+        while let Ok(Some(t)) = obs.track.receive() {
+            tracks += 1;
+            tracking += usize::from(t.status == TrackStatus::Tracking);
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    drop(p);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(commands >= 60, "{commands} commands in 4 s of a 30 fps replay");
+    assert!(tracking as f64 >= 0.8 * tracks as f64, "{tracking} of {tracks} tracking");
 }
 
 #[test]

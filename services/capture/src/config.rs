@@ -1,5 +1,6 @@
 //! The `[capture]` section: which source, at what rate, and each source's
-//! settings (`[capture.synthetic]`, `[capture.folder]`, `[capture.camera]`).
+//! settings (`[capture.synthetic]`, `[capture.folder]`, `[capture.video]`,
+//! `[capture.camera]`, `[capture.simulator]`, `[capture.replay]`).
 
 use std::path::PathBuf;
 
@@ -24,6 +25,8 @@ pub enum SourceKind {
     /// The simulator's camera (`pipetrack sim`): frames rendered by the
     /// simulator on the `sim_camera` topic.
     Simulator,
+    /// A recording (`pipetrack record`, MCAP) played back.
+    Replay,
 }
 
 /// Capture settings. Every field has a default; unknown keys are rejected.
@@ -45,6 +48,8 @@ pub struct CaptureConfig {
     pub camera: CameraConfig,
     /// The simulator's camera.
     pub simulator: SimulatorConfig,
+    /// The replay of a recording.
+    pub replay: ReplayConfig,
 }
 
 impl Default for CaptureConfig {
@@ -57,6 +62,30 @@ impl Default for CaptureConfig {
             video: VideoConfig::default(),
             camera: CameraConfig::default(),
             simulator: SimulatorConfig::default(),
+            replay: ReplayConfig::default(),
+        }
+    }
+}
+
+/// A recording played as the camera (see [`crate::replay`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplayConfig {
+    /// The MCAP file (`pipetrack record`). Default `dive.mcap`.
+    pub path: PathBuf,
+    /// Keep the recorded intervals between frames (true) or deliver them
+    /// back to back (false). Default true.
+    pub realtime: bool,
+    /// Start again after the last frame. Default false.
+    pub looped: bool,
+}
+
+impl Default for ReplayConfig {
+    fn default() -> Self {
+        ReplayConfig {
+            path: PathBuf::from("dive.mcap"),
+            realtime: true,
+            looped: false,
         }
     }
 }

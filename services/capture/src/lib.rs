@@ -6,6 +6,8 @@
 //!   the [`synth`] renderer with a pipe that sways over time.
 //! - [`folder`]: a folder of images at a rate, and [`folder::load_image`].
 //! - [`video`]: a video file (YUV4MPEG2 or Motion JPEG) at a rate.
+//! - [`replay`]: a recording (`pipetrack record`, MCAP) at its recorded
+//!   rate or as fast as possible.
 //! - `v4l2` (cargo feature `camera`): a V4L2 device, mmap streaming,
 //!   reopened with backoff when it disappears.
 //! - [`simulator`]: the simulator's camera (`pipetrack sim`): frames from
@@ -25,6 +27,7 @@
 pub mod config;
 pub mod convert;
 pub mod folder;
+pub mod replay;
 pub mod simulator;
 pub mod source;
 pub mod synth;
@@ -58,6 +61,7 @@ pub fn open_source(
         SourceKind::Synthetic => Ok(Box::new(synthetic::SyntheticSource::new(&cfg.synthetic, cfg.fps))),
         SourceKind::Folder => Ok(Box::new(folder::FolderSource::open(&cfg.folder, cfg.fps)?)),
         SourceKind::Video => Ok(Box::new(video::VideoSource::open(&cfg.video, cfg.fps)?)),
+        SourceKind::Replay => Ok(Box::new(replay::ReplaySource::open(&cfg.replay)?)),
         #[cfg(feature = "camera")]
         SourceKind::Camera => Ok(Box::new(v4l2::V4l2Source::open(&cfg.camera, cfg.fps)?)),
         #[cfg(not(feature = "camera"))]

@@ -103,9 +103,11 @@ impl PipeDetector {
     /// Detects the pipe in `frame`. The paper chain ignores the hint (the
     /// source system searched the whole frame every time).
     pub fn detect(&mut self, frame: &Frame, hint: Option<&SearchHint>) -> Detection {
-        match self.method {
+        let mut det = match self.method {
             Method::Paper => self.paper.detect(frame),
             Method::Robust => self.robust.detect(frame, hint),
-        }
+        };
+        det.hint = hint.copied().unwrap_or_default();
+        det
     }
 }
