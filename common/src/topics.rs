@@ -23,15 +23,21 @@
 //!
 //! | topic | publisher → subscribers | payload | queue per subscriber |
 //! |---|---|---|---|
-//! | `frames` | capture → vision, 1 observer | `[u8]` + [`FrameHeader`] | 1, newest wins |
-//! | `detections` | vision → tracker, 2 observers | [`Detection`] | 4 |
+//! | `frames` | capture → vision, 2 observers | `[u8]` + [`FrameHeader`] | 1, newest wins |
+//! | `detections` | vision → tracker, 3 observers | [`Detection`] | 4 |
 //! | `hint` | tracker → vision, 1 observer | [`SearchHint`] | 1, newest wins, history 1 |
-//! | `track` | tracker → motion, 2 observers | [`TrackState`] | 4 |
-//! | `commands` | motion → 3 observers | [`MotionCommand`] | 4 |
+//! | `track` | tracker → motion, 3 observers | [`TrackState`] | 4 |
+//! | `commands` | motion → 4 observers | [`MotionCommand`] | 4 |
 //! | `legs` | motion → 3 observers | [`LegStatus`] | 4, history 1 |
-//! | `heartbeat/<stage>` | each stage → supervisor, status, 1 observer | [`Heartbeat`] | 2, history 1 |
+//! | `heartbeat/<stage>` | each stage → supervisor, status, 2 observers | [`Heartbeat`] | 2, history 1 |
 //! | `sim_camera` | simulator → capture, 1 observer | `[u8]` + [`FrameHeader`] | 1, newest wins |
-//! | `sim_truth` | simulator → 3 observers | [`SimTruth`] | 4 |
+//! | `sim_truth` | simulator → 4 observers | [`SimTruth`] | 4 |
+//!
+//! The observers are the simulator (`pipetrack sim` reads detections, track
+//! states and commands), the recorder (`pipetrack record`: every topic but
+//! `hint` and `sim_camera`), the live viewer (`pipetrack view`: frames,
+//! detections, track, commands, heartbeats, truth) and the benchmark or a
+//! test; each holds one subscriber slot on the topics it reads.
 //!
 //! The two `sim_*` topics exist only in simulation (`pipetrack sim`): the
 //! simulated camera's frames, which the capture stage's `simulator` source
@@ -49,8 +55,9 @@
 //! iceoryx2's header + the user header + the payload
 //! ([`TopicSpec::reserved_bytes`]). The defaults of iceoryx2 (many
 //! subscribers, deep queues) would reserve tens of MB per frame publisher;
-//! here the frame topic at 640×480 RGB8 reserves 5 samples ≈ 4.6 MB and every
-//! other topic a few kB (the full table, from these constants, is printed by
+//! here the frame topic at 640×480 RGB8 reserves 7 samples ≈ 6.5 MB (vision,
+//! the recorder and the viewer, 2 samples each, and the publisher's loan) and
+//! every other topic a few kB (the full table, from these constants, is printed by
 //! the `topics_memory_table` test and quoted in `deploy/README.md`).
 
 use std::fmt;
@@ -555,14 +562,15 @@ const fn fixed<T>(type_name: &'static str) -> PayloadKind {
 
 /// `frames`: capture → vision. Vision takes the newest frame and holds it
 /// (borrowed 1) while detecting; a frame published meanwhile waits in the
-/// queue of 1 and a newer one replaces it.
+/// queue of 1 and a newer one replaces it. Two observers: the recorder and
+/// the viewer (each slot costs 2 frame samples of shared memory).
 pub const FRAMES: TopicSpec = TopicSpec {
     name: "frames",
     publisher: "capture",
     subscribers: &["vision"],
     payload: PayloadKind::Frame,
     max_publishers: 1,
-    max_subscribers: 2,
+    max_subscribers: 3,
     max_nodes: 6,
     queue: 1,
     borrowed: 1,
@@ -578,7 +586,7 @@ pub const DETECTIONS: TopicSpec = TopicSpec {
     subscribers: &["tracker"],
     payload: fixed::<Detection>("pipetrack.Detection.v1"),
     max_publishers: 1,
-    max_subscribers: 3,
+    max_subscribers: 4,
     max_nodes: 6,
     queue: 4,
     borrowed: 1,
@@ -610,7 +618,7 @@ pub const TRACK: TopicSpec = TopicSpec {
     subscribers: &["motion"],
     payload: fixed::<TrackState>("pipetrack.TrackState.v1"),
     max_publishers: 1,
-    max_subscribers: 3,
+    max_subscribers: 4,
     max_nodes: 6,
     queue: 4,
     borrowed: 1,
@@ -618,15 +626,15 @@ pub const TRACK: TopicSpec = TopicSpec {
     publisher_loans: 1,
 };
 
-/// `commands`: motion → observers (bench, recorder, tests): one per track
-/// state, what was sent to the legs.
+/// `commands`: motion → observers (simulator or bench, recorder, viewer,
+/// tests): one per track state, what was sent to the legs.
 pub const COMMANDS: TopicSpec = TopicSpec {
     name: "commands",
     publisher: "motion",
     subscribers: &[],
     payload: fixed::<MotionCommand>("pipetrack.MotionCommand.v1"),
     max_publishers: 1,
-    max_subscribers: 3,
+    max_subscribers: 4,
     max_nodes: 6,
     queue: 4,
     borrowed: 1,
@@ -649,15 +657,16 @@ pub const LEGS: TopicSpec = TopicSpec {
     publisher_loans: 1,
 };
 
-/// `heartbeat/<stage>`: each stage → supervisor, `pipetrack status`, one
-/// observer. History 1 lets `status` read the latest at once.
+/// `heartbeat/<stage>`: each stage → supervisor, `pipetrack status`, two
+/// observers (recorder, viewer). History 1 lets `status` read the latest at
+/// once.
 pub const HEARTBEAT: TopicSpec = TopicSpec {
     name: "heartbeat",
     publisher: "every stage",
     subscribers: &["supervisor"],
     payload: fixed::<Heartbeat>("pipetrack.Heartbeat.v1"),
     max_publishers: 1,
-    max_subscribers: 3,
+    max_subscribers: 4,
     max_nodes: 6,
     queue: 2,
     borrowed: 1,
@@ -665,13 +674,15 @@ pub const HEARTBEAT: TopicSpec = TopicSpec {
     publisher_loans: 1,
 };
 
-/// `sim_camera`: the simulator → capture (its `simulator` source). The same
-/// bounds as [`FRAMES`]: the simulator renders the next frame only after the
-/// last one's command came back (lockstep) or at the camera's rate.
+/// `sim_camera`: the simulator → capture (its `simulator` source). The
+/// bounds of [`FRAMES`] but one observer (no viewer reads it): the simulator
+/// renders the next frame only after the last one's command came back
+/// (lockstep) or at the camera's rate.
 pub const SIM_CAMERA: TopicSpec = TopicSpec {
     name: "sim_camera",
     publisher: "simulator",
     subscribers: &["capture"],
+    max_subscribers: 2,
     ..FRAMES
 };
 
@@ -820,12 +831,12 @@ mod tests {
 
     #[test]
     fn sample_counts_follow_iceoryx2s_rule() {
-        // 2 subscribers × (queue 1 + borrowed 1) + history 0 + loans 1.
-        assert_eq!(FRAMES.samples_per_publisher(), 5);
-        assert_eq!(HEARTBEAT.samples_per_publisher(), 3 * 3 + 1 + 1);
+        // 3 subscribers × (queue 1 + borrowed 1) + history 0 + loans 1.
+        assert_eq!(FRAMES.samples_per_publisher(), 7);
+        assert_eq!(HEARTBEAT.samples_per_publisher(), 4 * 3 + 1 + 1);
         let frame = FRAMES.reserved_bytes(DEFAULT_FRAME_BYTES);
         assert!(
-            (5 * DEFAULT_FRAME_BYTES..5 * (DEFAULT_FRAME_BYTES + 256)).contains(&frame),
+            (7 * DEFAULT_FRAME_BYTES..7 * (DEFAULT_FRAME_BYTES + 256)).contains(&frame),
             "{frame}"
         );
         assert_eq!(SIM_CAMERA.samples_per_publisher(), 5);
