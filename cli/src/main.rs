@@ -19,6 +19,7 @@ mod sim;
 mod synth;
 mod track;
 mod up;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -78,6 +79,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Record the topics of a running pipetrack (or of `pipetrack sim`) to an MCAP file.
     Record(record::RecordArgs),
+    /// A live web page of a running pipetrack (or of `pipetrack sim`): camera with overlays, charts, stage health.
+    View(view::ViewArgs),
     /// Re-run vision and the tracker on a recording (made with --raw) and check that they reproduce its detections and track states.
     Replay(replay::ReplayArgs),
 }
@@ -147,6 +150,7 @@ fn main() -> ExitCode {
         Command::Status(args) => up::status(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Record(args) => record::run(&args),
+        Command::View(args) => view::run(&args),
         Command::Replay(args) => replay::run(&args),
     };
     match result {
