@@ -46,6 +46,11 @@ pub struct SimArgs {
     /// instead of JPEG, so that `pipetrack replay` can reproduce the run.
     #[arg(long, requires = "record")]
     pub record_raw: bool,
+    /// Show the run live on a web page served on this address
+    /// (`pipetrack view --bind ADDR` as a separate process, e.g.
+    /// 127.0.0.1:8080; not with --inprocess).
+    #[arg(long, value_name = "HOST:PORT", conflicts_with = "inprocess")]
+    pub view: Option<String>,
     /// Directory of the pipetrack-<stage> binaries (default: beside this one).
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
@@ -143,6 +148,7 @@ pub fn run(args: &SimArgs) -> Result<(), String> {
                     }
                 }),
                 record_raw: args.record_raw,
+                view: args.view.clone(),
                 ..LiveOptions::default()
             };
             let r: LiveReport = pipetrack_sim::run_live(sc, &opts, &mut std::io::stderr(), &mut progress)?;

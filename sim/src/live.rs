@@ -45,7 +45,9 @@
 //! configuration is written to `<work_dir>/sim.toml` (their logs to
 //! `<work_dir>/logs/`) and shows exactly what they ran with. With
 //! [`LiveOptions::record`] the run is recorded by `pipetrack record`, a
-//! separate process on the same topics, started before the first frame.
+//! separate process on the same topics, started before the first frame;
+//! with [`LiveOptions::view`] it is shown live on a web page by `pipetrack
+//! view`, started and stopped the same way.
 
 use std::collections::VecDeque;
 use std::io::Write;
@@ -111,6 +113,10 @@ pub struct LiveOptions {
     /// Record the frames' exact pixels (`pipetrack record --raw`) instead of
     /// JPEG. Default false.
     pub record_raw: bool,
+    /// Serve the live web page on this address (`HOST:PORT`) with `pipetrack
+    /// view` (a separate process, started before the first frame, stopped
+    /// with SIGTERM after the last). Default none.
+    pub view: Option<String>,
 }
 
 impl Default for LiveOptions {
@@ -127,6 +133,7 @@ impl Default for LiveOptions {
             keep_trace: true,
             record: None,
             record_raw: false,
+            view: None,
         }
     }
 }
@@ -359,18 +366,57 @@ fn start_recorder(
     out: &std::path::Path,
     raw: bool,
 ) -> Result<Child, String> {
+    let mut args = vec![
+        "record".into(),
+        "--config".into(),
+        config.as_os_str().to_owned(),
+        "--out".into(),
+        out.as_os_str().to_owned(),
+    ];
+    if raw {
+        args.push("--raw".into());
+    }
+    start_observer(sup, &args, "pipetrack record: recording", "recorder").map(|(child, _)| child)
+}
+
+/// Starts `pipetrack view` on the run's topics, serving on `bind`, and waits
+/// until it serves (its first stdout line, which is also shown on `log`).
+fn start_viewer(
+    sup: &SupervisorConfig,
+    config: &std::path::Path,
+    bind: &str,
+    log: &mut dyn Write,
+) -> Result<Child, String> {
+    let args = [
+        "view".into(),
+        "--config".into(),
+        config.as_os_str().to_owned(),
+        "--bind".into(),
+        bind.into(),
+    ];
+    let (child, line) = start_observer(sup, &args, "pipetrack view: serving", "viewer")?;
+    let _ = writeln!(
+        log,
+        "pipetrack sim: {}",
+        line.trim_end().trim_start_matches("pipetrack ")
+    );
+    Ok(child)
+}
+
+/// Starts `pipetrack ARGS` (beside the stage binaries) and waits until its
+/// first stdout line, which must start with `ready`; returns the child and
+/// that line. The child gets SIGTERM when this process dies.
+fn start_observer(
+    sup: &SupervisorConfig,
+    args: &[std::ffi::OsString],
+    ready: &str,
+    what: &str,
+) -> Result<(Child, String), String> {
     use std::io::BufRead;
     use std::os::unix::process::CommandExt;
     let bin = sup.bin_dir()?.join("pipetrack");
     let mut cmd = Command::new(&bin);
-    cmd.arg("record")
-        .arg("--config")
-        .arg(config)
-        .arg("--out")
-        .arg(out)
-        .args(raw.then_some("--raw"))
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped());
+    cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped());
     // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
     unsafe {
         cmd.pre_exec(|| {
@@ -383,7 +429,7 @@ fn start_recorder(
     }
     let mut child = cmd
         .spawn()
-        .map_err(|e| format!("cannot start the recorder {}: {e}", bin.display()))?;
+        .map_err(|e| format!("cannot start the {what} {}: {e}", bin.display()))?;
     let stdout = child.stdout.take().expect("piped");
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
@@ -392,18 +438,18 @@ fn start_recorder(
         let _ = tx.send(line);
     });
     match rx.recv_timeout(Duration::from_secs(20)) {
-        Ok(line) if line.starts_with("pipetrack record: recording") => Ok(child),
+        Ok(line) if line.starts_with(ready) => Ok((child, line)),
         other => {
             let _ = child.kill();
             let _ = child.wait();
-            Err(format!("the recorder did not start ({other:?})"))
+            Err(format!("the {what} did not start ({other:?})"))
         }
     }
 }
 
-/// Stops the recorder with SIGTERM so that it writes the file's summary;
-/// SIGKILL after 20 s.
-fn stop_recorder(mut child: Child, log: &mut dyn Write) {
+/// Stops the recorder (or the viewer) with SIGTERM so that it writes the
+/// file's summary; SIGKILL after 20 s.
+fn stop_observer(mut child: Child, what: &str, log: &mut dyn Write) {
     // SAFETY: kill has no memory-safety preconditions; the pid is our child's.
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
@@ -413,12 +459,12 @@ fn stop_recorder(mut child: Child, log: &mut dyn Write) {
         match child.try_wait() {
             Ok(Some(status)) if status.success() => return,
             Ok(Some(status)) => {
-                let _ = writeln!(log, "pipetrack sim: the recorder exited with {status}");
+                let _ = writeln!(log, "pipetrack sim: the {what} exited with {status}");
                 return;
             }
             Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(10)),
             _ => {
-                let _ = writeln!(log, "pipetrack sim: the recorder did not stop; killed");
+                let _ = writeln!(log, "pipetrack sim: the {what} did not stop; killed");
                 let _ = child.kill();
                 let _ = child.wait();
                 return;
@@ -510,6 +556,18 @@ pub fn run_live(
     let restarts_at_start = fleet.restarts();
     let mut recorder = match &opts.record {
         Some(out) => Some(start_recorder(&sup, &config_path, out, opts.record_raw)?),
+        None => None,
+    };
+    let mut viewer = match &opts.view {
+        Some(bind) => match start_viewer(&sup, &config_path, bind, log) {
+            Ok(child) => Some(child),
+            Err(e) => {
+                if let Some(rec) = recorder.take() {
+                    stop_observer(rec, "recorder", log);
+                }
+                return Err(e);
+            }
+        },
         None => None,
     };
 
@@ -641,7 +699,10 @@ pub fn run_live(
     }
     stats.frames_without_command += flight.pending.len() as u64;
     if let Some(rec) = recorder.take() {
-        stop_recorder(rec, log);
+        stop_observer(rec, "recorder", log);
+    }
+    if let Some(v) = viewer.take() {
+        stop_observer(v, "viewer", log);
     }
     stats.stage_restarts = fleet.restarts() - restarts_at_start;
     fleet.stop();
