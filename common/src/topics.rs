@@ -584,7 +584,7 @@ pub const DETECTIONS: TopicSpec = TopicSpec {
     name: "detections",
     publisher: "vision",
     subscribers: &["tracker"],
-    payload: fixed::<Detection>("pipetrack.Detection.v1"),
+    payload: fixed::<Detection>("pipetrack.Detection.v2"),
     max_publishers: 1,
     max_subscribers: 4,
     max_nodes: 6,
@@ -887,7 +887,7 @@ mod tests {
         // The type names the services are keyed on are the structs' own.
         // SAFETY: type_name only returns a static string.
         unsafe {
-            assert_eq!(<Detection as ZeroCopySend>::type_name(), "pipetrack.Detection.v1");
+            assert_eq!(<Detection as ZeroCopySend>::type_name(), "pipetrack.Detection.v2");
             assert_eq!(<FrameHeader as ZeroCopySend>::type_name(), "pipetrack.FrameHeader.v1");
         }
     }

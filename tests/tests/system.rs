@@ -311,7 +311,10 @@ fn a_recorded_dive_replays_through_the_running_stages() {
     drop(p);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(commands >= 60, "{commands} commands in 4 s of a 30 fps replay");
-    assert!(tracking as f64 >= 0.8 * tracks as f64, "{tracking} of {tracks} tracking");
+    assert!(
+        tracking as f64 >= 0.8 * tracks as f64,
+        "{tracking} of {tracks} tracking"
+    );
 }
 
 #[test]
