@@ -15,6 +15,7 @@ mod inputs;
 mod overlay;
 mod record;
 mod replay;
+mod report;
 mod sim;
 mod synth;
 mod track;
@@ -83,6 +84,8 @@ enum Command {
     View(view::ViewArgs),
     /// Re-run vision and the tracker on a recording (made with --raw) and check that they reproduce its detections and track states.
     Replay(replay::ReplayArgs),
+    /// The summary table and plots of a recording (PNG files and one self-contained HTML page).
+    Report(report::ReportArgs),
 }
 
 /// Loads the `[vision]` section of a config file (defaults for what it omits).
@@ -152,6 +155,7 @@ fn main() -> ExitCode {
         Command::Record(args) => record::run(&args),
         Command::View(args) => view::run(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Report(args) => report::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -45,6 +45,8 @@ pub struct Message {
     pub schema: String,
     /// Log time, ns (the capture time for everything that belongs to a frame).
     pub log_time: u64,
+    /// Publish time, ns: when the recorder received it (`CLOCK_MONOTONIC`).
+    pub publish_time: u64,
     /// The message (JSON for every channel pipetrack writes).
     pub data: Vec<u8>,
 }
@@ -144,6 +146,7 @@ impl Iterator for Messages {
                         topic,
                         schema,
                         log_time: header.log_time,
+                        publish_time: header.publish_time,
                         data: data.into_owned(),
                     }));
                 }

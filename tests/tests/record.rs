@@ -12,8 +12,8 @@
 //! The simulator stops the recorder and every stage it started, also when
 //! the run fails; the file is removed at the end.
 //!
-//! Then a raw recording replayed by `pipetrack replay` (this one needs no
-//! Python).
+//! Then a raw recording replayed by `pipetrack replay`, and its
+//! `pipetrack report` (this one needs no Python).
 
 use std::path::Path;
 use std::process::Command;
@@ -118,16 +118,48 @@ fn a_raw_recording_replays_to_the_same_detections_and_track() {
         .arg(&file)
         .output()
         .expect("run pipetrack detect");
+    let report = Command::new(&pipetrack)
+        .arg("report")
+        .arg(&file)
+        .arg("--json")
+        .arg("--out")
+        .arg(dir.join("report"))
+        .output()
+        .expect("run pipetrack report");
+    let page = std::fs::read_to_string(dir.join("report/report.html")).unwrap_or_default();
     let _ = std::fs::remove_dir_all(&dir);
     eprintln!("{stdout}{stderr}");
     assert!(out.status.success(), "pipetrack replay failed: {stdout}{stderr}");
+    // The report, from the file alone, gives the simulator's own figures.
+    assert!(report.status.success(), "{}", String::from_utf8_lossy(&report.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&report.stdout).expect("one JSON object");
+    let close = |k: &str, want: f64| {
+        let got = rep[k].as_f64().unwrap_or_else(|| panic!("no {k} in {rep}"));
+        assert!(
+            (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+            "{k}: report {got}, simulator {want}"
+        );
+    };
+    assert_eq!(rep["frames"].as_u64(), Some(r.run.frames as u64));
+    close("tracking_percent", r.run.tracking_fraction * 100.0);
+    close("cross_track_rms_cm", r.run.cross_track_rms_m * 100.0);
+    close("heading_rms_deg", r.run.heading_rms_deg);
+    close("detection_hit_percent", r.run.detection_hit_rate * 100.0);
+    assert_eq!(
+        page.matches("data:image/png;base64,").count(),
+        5,
+        "report.html holds the five plots"
+    );
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     let n = |k: &str| v[k].as_u64().unwrap_or_else(|| panic!("no {k} in {v}"));
     assert_eq!(v["parameters"], "recording", "the stored configuration is used");
     assert_eq!(v["images"], "raw");
     // Every frame of the run was detected live; the recorder may drop
     // images (counted): the rest are compared.
-    assert_eq!(n("detections_compared") + n("detections_without_image"), r.run.frames as u64);
+    assert_eq!(
+        n("detections_compared") + n("detections_without_image"),
+        r.run.frames as u64
+    );
     assert!(n("detections_compared") as f64 >= 0.5 * r.run.frames as f64, "{v}");
     assert_eq!(n("detections_identical"), n("detections_compared"), "{v}");
     assert_eq!(n("tracks_compared"), r.run.frames as u64, "{v}");
@@ -139,6 +171,10 @@ fn a_raw_recording_replays_to_the_same_detections_and_track() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert_eq!(lines.len() as u64, n("frames"));
-    assert!(lines[0]["file"].as_str().unwrap().ends_with("run.mcap#0"), "{}", lines[0]);
+    assert!(
+        lines[0]["file"].as_str().unwrap().ends_with("run.mcap#0"),
+        "{}",
+        lines[0]
+    );
     assert!(lines.iter().filter(|l| l["pipe_found"] == true).count() as f64 >= 0.9 * lines.len() as f64);
 }
