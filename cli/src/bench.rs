@@ -57,6 +57,10 @@ enum BenchWhat {
         /// Skip the frame-hop measurement.
         #[arg(long)]
         no_hop: bool,
+        /// Also measure what `pipetrack record` costs: alternate 10 s
+        /// without and with a recorder over the window (result in "recorder").
+        #[arg(long)]
+        recorder: bool,
     },
 }
 
@@ -91,6 +95,7 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
             config,
             json,
             no_hop,
+            recorder,
         } => {
             if !duration.is_finite() || *duration <= 0.0 {
                 return Err(format!("--duration must be positive, not {duration}"));
@@ -99,6 +104,7 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
                 config: config.clone(),
                 duration: std::time::Duration::from_secs_f64(*duration),
                 frame_hop: !no_hop,
+                recorder: *recorder,
             };
             let report = pipetrack_supervisor::bench::bench_e2e(&opts)?;
             if *json {

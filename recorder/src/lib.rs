@@ -23,9 +23,13 @@
 //!
 //! # Never slowing the pipeline
 //! The recorder is one more subscriber: a slow one only loses its own
-//! samples (every topic overflows safely). JPEG encoding runs in its own
-//! (or raw-image) encoding runs in its own thread behind a queue of one frame: a frame that arrives while the
-//! previous one is still encoding is dropped and counted
+//! samples (every topic overflows safely). A frame is copied out of shared
+//! memory at once but encoded only when its detection has arrived (vision
+//! is done with that frame; after 50 ms, or when the next frame comes,
+//! anyway), so the encoder does not compete with vision for the CPU on the
+//! same frame. JPEG (or raw-image) encoding runs in its own thread, at the
+//! lowest priority (nice 19), behind a queue of one frame: a frame handed
+//! over while the previous one is still encoding is dropped and counted
 //! ([`RecordStats::frames_dropped`]); state messages are small and written
 //! at once, never dropped by the recorder (their queues hold 4 samples, the
 //! recorder polls every millisecond).
@@ -424,6 +428,19 @@ impl Encoder {
         let thread = std::thread::Builder::new()
             .name("image-encoder".into())
             .spawn(move || {
+                // Encoding is the recorder's one heavy job and it starts
+                // when a frame arrives, just as vision starts on the same
+                // frame: at the lowest priority it waits for vision rather
+                // than competing with it (and drops frames, counted, when
+                // the machine has no time to spare).
+                // SAFETY: setpriority on the calling thread (who = 0; the
+                // nice value is per thread on Linux); no memory involved.
+                if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 19) } != 0 {
+                    tracing::warn!(
+                        "cannot lower the encoder's priority: {}",
+                        std::io::Error::last_os_error()
+                    );
+                }
                 while let Ok(f) = in_rx.recv() {
                     let r = image_message(&f, quality, raw);
                     if out_tx.send((f.seq, f.timestamp_ns, r)).is_err() {
@@ -493,6 +510,16 @@ pub fn write_frames(path: &std::path::Path, frames: &[pipetrack_common::FrameBuf
     }
     w.finish().map_err(e)?;
     Ok(())
+}
+
+/// How long a frame waits for its detection before it is encoded anyway.
+const PENDING_MAX: Duration = Duration::from_millis(50);
+
+/// Gives `f` to the encoder, or counts it dropped when the encoder is busy.
+fn hand_over(encoder: &Encoder, f: RawFrame, stats: &mut RecordStats) {
+    if !encoder.send(f) {
+        stats.frames_dropped += 1;
+    }
 }
 
 /// Records until `stop()` returns true, the duration has passed or a
@@ -573,6 +600,8 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
     };
     let mut encoder = Encoder::new(opts.jpeg_quality.clamp(1, 100), opts.raw_images);
     let mut last_frame_seq: Option<u64> = None;
+    // The newest frame, waiting for vision to finish with it.
+    let mut pending: Option<(RawFrame, Instant)> = None;
     let mut last_track: Option<TrackState> = None;
     let started = Instant::now();
     let mut last_flush = Instant::now();
@@ -611,8 +640,10 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
                         format: meta.format,
                         pixels,
                     };
-                    if !encoder.send(raw) {
-                        out.stats.frames_dropped += 1;
+                    // The previous frame's detection never came (vision
+                    // skipped it or is down): encode it now.
+                    if let Some((old, _)) = pending.replace((raw, Instant::now())) {
+                        hand_over(&encoder, old, &mut out.stats);
                     }
                 }
             }
@@ -633,7 +664,18 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
                 out.put(ch.detection, d.timestamp_ns, &detection_json(&d));
                 let track = last_track.filter(|t| t.timestamp_ns <= d.timestamp_ns);
                 out.put(ch.annotations, d.timestamp_ns, &annotations_json(&d, track.as_ref()));
+                if pending.as_ref().is_some_and(|(f, _)| f.timestamp_ns <= d.timestamp_ns) {
+                    let (f, _) = pending.take().expect("checked");
+                    hand_over(&encoder, f, &mut out.stats);
+                }
             }
+        }
+        if pending
+            .as_ref()
+            .is_some_and(|(_, at)| at.elapsed() >= PENDING_MAX || stopping)
+        {
+            let (f, _) = pending.take().expect("checked");
+            hand_over(&encoder, f, &mut out.stats);
         }
         if let Some(i) = &cmds {
             while let Ok(Some(c)) = i.receive() {

@@ -47,6 +47,36 @@ pub struct E2eOptions {
     pub duration: Duration,
     /// Also run [`bench_frame_hop`] (200 frames per size).
     pub frame_hop: bool,
+    /// Measure what `pipetrack record` costs: the window is cut into
+    /// alternating 10 s segments without and with a recorder process on the
+    /// topics (JPEG, to a temporary file), so both see the same machine
+    /// load; see [`RecorderCost`].
+    pub recorder: bool,
+}
+
+/// The pipeline's latency without and with `pipetrack record` running
+/// beside it, in one run ([`E2eOptions::recorder`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct RecorderCost {
+    /// Segments of each kind, and their length, seconds.
+    pub segments: u32,
+    pub segment_s: f64,
+    /// Capture → serial-write latency without the recorder, ms.
+    pub without_p50_ms: f64,
+    pub without_p99_ms: f64,
+    /// The same with the recorder, ms.
+    pub with_p50_ms: f64,
+    pub with_p99_ms: f64,
+    /// (with − without) / without of the medians, percent.
+    pub added_p50_percent: f64,
+    /// The recorder's own CPU while it ran (percent of one core) and its
+    /// largest resident set, MB.
+    pub recorder_cpu_percent: f64,
+    pub recorder_rss_mb: f64,
+    /// Frames the recorders saw, wrote and dropped (their own report).
+    pub frames_seen: u64,
+    pub frames_written: u64,
+    pub frames_dropped: u64,
 }
 
 /// One stage's resource use over the window.
@@ -104,6 +134,80 @@ pub struct E2eReport {
     pub detector_p50_ms: f64,
     /// Frame hop latencies by size (empty unless asked for).
     pub frame_hop: Vec<HopResult>,
+    /// With [`E2eOptions::recorder`]: the recorder's cost (the figures
+    /// above are then those of the segments without it).
+    pub recorder: Option<RecorderCost>,
+}
+
+/// Starts `pipetrack record` on the benchmark's topics and waits until it
+/// has subscribed (its first stdout line); its stderr goes to `log`.
+fn start_recorder(
+    bin_dir: &std::path::Path,
+    cfg: &std::path::Path,
+    out: &std::path::Path,
+    log: &std::path::Path,
+) -> Result<Child, String> {
+    use std::io::BufRead;
+    let bin = bin_dir.join("pipetrack");
+    let err = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+        .map_err(|e| format!("cannot open {}: {e}", log.display()))?;
+    let mut child = Command::new(&bin)
+        .args(["record", "--config"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(err)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
+    let mut line = String::new();
+    let stdout = child.stdout.take().expect("piped");
+    let _ = std::io::BufReader::new(stdout).read_line(&mut line);
+    if line.starts_with("pipetrack record: recording") {
+        Ok(child)
+    } else {
+        let _ = child.kill();
+        let _ = child.wait();
+        Err(format!("the recorder did not start (see {})", log.display()))
+    }
+}
+
+/// Stops a recorder with SIGTERM (it then writes the file's summary).
+fn stop_recorder(mut child: Child) {
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let until = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < until {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// The frame counters of every `pipetrack record: … frames: X seen, Y
+/// written, Z dropped` line in `log`, summed.
+fn recorder_counts(log: &str) -> (u64, u64, u64) {
+    let mut sum = (0, 0, 0);
+    for line in log.lines().filter(|l| l.starts_with("pipetrack record:")) {
+        let Some(rest) = line.split("frames: ").nth(1) else {
+            continue;
+        };
+        let n: Vec<u64> = rest
+            .split(',')
+            .filter_map(|p| p.split_whitespace().next()?.parse().ok())
+            .collect();
+        if let [seen, written, dropped] = n[..] {
+            sum = (sum.0 + seen, sum.1 + written, sum.2 + dropped);
+        }
+    }
+    sum
 }
 
 /// Nearest-rank percentile of sorted `v` (0 for an empty slice).
@@ -272,36 +376,84 @@ pub fn bench_e2e(opts: &E2eOptions) -> Result<E2eReport, String> {
     let mut rss_max = vec![0u64; pids.len()];
     let t0 = Instant::now();
     let mut next_sample = t0;
-    let mut lat = Vec::new();
     let mut last_seq = None;
     let mut seqs = std::collections::HashSet::new();
     let (mut det_lat, mut det_ms, mut track_lat) = (Vec::new(), Vec::new(), Vec::new());
-    while t0.elapsed() < opts.duration {
-        while let Ok(Some(l)) = legs.receive() {
-            if l.commands_sent > 0 && last_seq != Some(l.last_command_seq) {
-                last_seq = Some(l.last_command_seq);
-                lat.push(l.last_command_write_ns.saturating_sub(l.last_command_capture_ns) as f64 * 1e-6);
-            }
-        }
-        while let Ok(Some(c)) = cmds.receive() {
-            seqs.insert(c.seq);
-        }
-        while let Ok(Some(d)) = dets.receive() {
-            det_lat.push(monotonic_ns().saturating_sub(d.timestamp_ns) as f64 * 1e-6);
-            det_ms.push(d.timings.total_ms());
-        }
-        while let Ok(Some(t)) = tracks.receive() {
-            track_lat.push(monotonic_ns().saturating_sub(t.timestamp_ns) as f64 * 1e-6);
-        }
-        if Instant::now() >= next_sample {
-            for (i, (_, p)) in pids.iter().enumerate() {
-                if let Some((_, rss)) = proc_sample(*p) {
-                    rss_max[i] = rss_max[i].max(rss);
+    // Collects for `d` into `lat` (capture → serial write, ms).
+    let mut window = |d: Duration, lat: &mut Vec<f64>| {
+        let start = Instant::now();
+        while start.elapsed() < d {
+            while let Ok(Some(l)) = legs.receive() {
+                if l.commands_sent > 0 && last_seq != Some(l.last_command_seq) {
+                    last_seq = Some(l.last_command_seq);
+                    lat.push(l.last_command_write_ns.saturating_sub(l.last_command_capture_ns) as f64 * 1e-6);
                 }
             }
-            next_sample += Duration::from_secs(1);
+            while let Ok(Some(c)) = cmds.receive() {
+                seqs.insert(c.seq);
+            }
+            while let Ok(Some(d)) = dets.receive() {
+                det_lat.push(monotonic_ns().saturating_sub(d.timestamp_ns) as f64 * 1e-6);
+                det_ms.push(d.timings.total_ms());
+            }
+            while let Ok(Some(t)) = tracks.receive() {
+                track_lat.push(monotonic_ns().saturating_sub(t.timestamp_ns) as f64 * 1e-6);
+            }
+            if Instant::now() >= next_sample {
+                for (i, (_, p)) in pids.iter().enumerate() {
+                    if let Some((_, rss)) = proc_sample(*p) {
+                        rss_max[i] = rss_max[i].max(rss);
+                    }
+                }
+                next_sample += Duration::from_secs(1);
+            }
+            std::thread::sleep(Duration::from_micros(500));
         }
-        std::thread::sleep(Duration::from_micros(500));
+    };
+    let mut lat = Vec::new();
+    let mut cost = None;
+    if opts.recorder {
+        const SEGMENT: Duration = Duration::from_secs(10);
+        let segments = ((opts.duration.as_secs_f64() / (2.0 * SEGMENT.as_secs_f64())).round() as u32).max(1);
+        let rec_log = dir.join("recorder.log");
+        let (mut with, mut rec_ticks, mut rec_wall, mut rec_rss) = (Vec::new(), 0u64, 0.0, 0u64);
+        for k in 0..segments {
+            window(SEGMENT, &mut lat);
+            let file = dir.join(format!("segment-{k}.mcap"));
+            let rec = start_recorder(&bin_dir, &cfg_path, &file, &rec_log)?;
+            let r0 = proc_sample(rec.id()).map(|s| s.0).unwrap_or(0);
+            let started = Instant::now();
+            window(SEGMENT, &mut with);
+            if let Some((ticks, rss)) = proc_sample(rec.id()) {
+                rec_ticks += ticks.saturating_sub(r0);
+                rec_rss = rec_rss.max(rss);
+            }
+            rec_wall += started.elapsed().as_secs_f64();
+            stop_recorder(rec);
+            let _ = std::fs::remove_file(&file);
+        }
+        // SAFETY: sysconf has no preconditions.
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+        lat.sort_by(f64::total_cmp);
+        with.sort_by(f64::total_cmp);
+        let (seen, written, dropped) = recorder_counts(&std::fs::read_to_string(&rec_log).unwrap_or_default());
+        let (w50, r50) = (percentile(&lat, 0.5), percentile(&with, 0.5));
+        cost = Some(RecorderCost {
+            segments,
+            segment_s: SEGMENT.as_secs_f64(),
+            without_p50_ms: w50,
+            without_p99_ms: percentile(&lat, 0.99),
+            with_p50_ms: r50,
+            with_p99_ms: percentile(&with, 0.99),
+            added_p50_percent: (r50 - w50) / w50.max(1e-9) * 100.0,
+            recorder_cpu_percent: rec_ticks as f64 / hz / rec_wall.max(1e-9) * 100.0,
+            recorder_rss_mb: rec_rss as f64 / 1e6,
+            frames_seen: seen,
+            frames_written: written,
+            frames_dropped: dropped,
+        });
+    } else {
+        window(opts.duration, &mut lat);
     }
     let wall = t0.elapsed().as_secs_f64();
     poll_beats(&mut beats);
@@ -345,6 +497,7 @@ pub fn bench_e2e(opts: &E2eOptions) -> Result<E2eReport, String> {
         track_p50_ms: percentile(&track_lat, 0.5),
         detector_p50_ms: percentile(&det_ms, 0.5),
         frame_hop,
+        recorder: cost,
     })
 }
 

@@ -42,6 +42,7 @@ fn main() -> ExitCode {
             config,
             duration: std::time::Duration::from_secs_f64(duration),
             frame_hop: hop,
+            recorder: false,
         };
         return match pipetrack_supervisor::bench::bench_e2e(&opts) {
             Ok(r) if json => {
