@@ -7,7 +7,8 @@
 //!   the simulator's ground truth, the cross-track and heading errors and
 //!   the detection hit rate with the simulator's own rules;
 //! - PNG plots ([`write_report`]): angle and offset over time (raw
-//!   detection, filtered track, truth), the motion commands, the detection
+//!   detection, filtered track, truth; scaled to the track and truth, raw
+//!   values beyond drawn at the edge), the motion commands, the detection
 //!   confidence, and a histogram of the per-stage latencies;
 //! - one self-contained HTML page (`report.html`, the plots inlined) with
 //!   the table and the plots.
@@ -489,15 +490,28 @@ impl Run {
         let series: Vec<(f64, [Option<f64>; 3])> = self.times().map(|(t, r)| (t, pick(r))).collect();
         let t1 = series.last().map_or(1.0, |s| s.0);
         let mut c = Canvas::new(1000, 560);
+        // The range of the filtered track and the truth (the raw detections'
+        // when there are neither): a wild raw detection would flatten the
+        // rest; raw values beyond the range are drawn at its edge.
+        let steady = series.iter().any(|s| s.1[1].is_some() || s.1[2].is_some());
         let axes = time_axes(
             [110.0, 70.0, 970.0, 480.0],
             t1,
-            series.iter().flat_map(|s| s.1.iter().flatten().copied()),
+            series.iter().flat_map(|s| {
+                let k = if steady { 1 } else { 0 };
+                s.1[k..].iter().flatten().copied()
+            }),
             5.0,
         );
         axes.draw(&mut c, "t [s]", unit);
         let has_truth = series.iter().any(|s| s.1[2].is_some());
-        let col = |k: usize| series.iter().map(|s| (s.0, s.1[k])).collect::<Vec<_>>();
+        let [lo, hi] = axes.y;
+        let col = |k: usize| {
+            series
+                .iter()
+                .map(|s| (s.0, s.1[k].map(|v| v.clamp(lo, hi))))
+                .collect::<Vec<_>>()
+        };
         if has_truth {
             broken_line(&axes, &mut c, &col(2), 4, TRUTH);
         }
