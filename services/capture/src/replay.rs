@@ -166,19 +166,7 @@ impl FrameSource for ReplaySource {
     }
 
     fn write_into(&mut self, out: &mut [u8]) -> Result<(), SourceError> {
-        let f = self
-            .held
-            .as_ref()
-            .ok_or_else(|| SourceError::Frame("no frame grabbed".into()))?;
-        if out.len() != f.data.len() {
-            return Err(SourceError::Frame(format!(
-                "buffer of {} bytes for a {}-byte frame",
-                out.len(),
-                f.data.len()
-            )));
-        }
-        out.copy_from_slice(&f.data);
-        Ok(())
+        crate::source::write_held(self.held.as_ref().map(|f| f.data.as_slice()), out)
     }
 }
 

@@ -68,6 +68,22 @@ pub trait FrameSource {
     }
 }
 
+/// [`FrameSource::write_into`] for a source that holds its frame as a
+/// packed buffer: copies `held` into `out`, which must be exactly as long;
+/// no held frame or a different length is a [`SourceError::Frame`].
+pub fn write_held(held: Option<&[u8]>, out: &mut [u8]) -> Result<(), SourceError> {
+    let src = held.ok_or_else(|| SourceError::Frame("no frame grabbed".into()))?;
+    if out.len() != src.len() {
+        return Err(SourceError::Frame(format!(
+            "buffer of {} bytes for a {}-byte frame",
+            out.len(),
+            src.len()
+        )));
+    }
+    out.copy_from_slice(src);
+    Ok(())
+}
+
 /// A fixed-rate schedule: frame i is due at `start + i / fps`.
 ///
 /// When a frame is taken late by more than one period, the schedule skips

@@ -29,17 +29,22 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
-fn detectors_do_not_allocate_in_steady_state() {
-    // Frames of every difficulty (rendered before counting starts).
-    let frames: Vec<_> = synth::standard_set(12, 5)
+/// The generator's standard set of 12 frames (every difficulty) for `seed`.
+fn frames(seed: u64) -> Vec<pipetrack_common::FrameBuf> {
+    synth::standard_set(12, seed)
         .iter()
         .map(|spec| {
             let mut f = synth::SynthFrame::new(640, 480);
             synth::render(spec, &mut f);
             f.frame
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn detectors_do_not_allocate_in_steady_state() {
+    // Frames of every difficulty (rendered before counting starts).
+    let frames = frames(5);
     let hint = SearchHint {
         valid: true,
         angle_deg: 0.0,
@@ -82,14 +87,7 @@ fn detectors_do_not_allocate_in_steady_state() {
 
 #[test]
 fn one_and_two_threads_give_the_same_detections() {
-    let frames: Vec<_> = synth::standard_set(12, 9)
-        .iter()
-        .map(|spec| {
-            let mut f = synth::SynthFrame::new(640, 480);
-            synth::render(spec, &mut f);
-            f.frame
-        })
-        .collect();
+    let frames = frames(9);
     let mut one = PipeDetector::new(&VisionParams {
         threads: 1,
         ..Default::default()
