@@ -27,12 +27,14 @@
 //! memory at once but encoded only when its detection has arrived (vision
 //! is done with that frame; after 50 ms, or when the next frame comes,
 //! anyway), so the encoder does not compete with vision for the CPU on the
-//! same frame. JPEG (or raw-image) encoding runs in its own thread, at the
-//! lowest priority (nice 19), behind a queue of one frame: a frame handed
-//! over while the previous one is still encoding is dropped and counted
-//! ([`RecordStats::frames_dropped`]); state messages are small and written
-//! at once, never dropped by the recorder (their queues hold 4 samples, the
-//! recorder polls every millisecond).
+//! same frame. JPEG (or raw-image) encoding runs in its own thread behind a
+//! queue of one frame: a frame handed over while the previous one is still
+//! encoding is dropped and counted
+//! ([`RecordStats::frames_dropped`]); state messages are small and never
+//! dropped by the recorder: the loop that takes them off the topics (their
+//! queues hold 4 samples; it polls every millisecond) only stamps them and
+//! hands them on, and a writer thread of its own writes the file and
+//! compresses its chunks.
 //!
 //! # A file that survives a kill
 //! Chunks (zstd) are closed at least every second ([`RecordOptions::flush_every`]),
@@ -320,22 +322,61 @@ fn channels(w: &mut Mcap, raw_images: bool) -> Result<Channels, String> {
     })
 }
 
-/// The file being written, with each channel's message counter.
+/// A message for the writer thread.
+type Job = (mcap::records::MessageHeader, Vec<u8>);
+
+/// The writer thread: owns the file, writes what it is sent in order,
+/// closes a chunk at least every `flush_every` (zstd compression runs here,
+/// never in the loop that takes messages off the topics). Returns the file
+/// (for its summary) and the messages written, or the first write error.
+fn spawn_writer(
+    mut w: Mcap,
+    jobs: crossbeam::channel::Receiver<Job>,
+    flush_every: Duration,
+) -> std::thread::JoinHandle<Result<(Mcap, u64), String>> {
+    std::thread::Builder::new()
+        .name("mcap-writer".into())
+        .spawn(move || {
+            let mut written = 0u64;
+            let mut last_flush = Instant::now();
+            loop {
+                match jobs.recv_timeout(flush_every / 4) {
+                    Ok((header, data)) => {
+                        w.write_to_known_channel(&header, &data)
+                            .map_err(|e| format!("cannot write a message: {e}"))?;
+                        written += 1;
+                    }
+                    Err(crossbeam::channel::RecvTimeoutError::Timeout) => {}
+                    Err(crossbeam::channel::RecvTimeoutError::Disconnected) => return Ok((w, written)),
+                }
+                if last_flush.elapsed() >= flush_every {
+                    w.flush().map_err(|e| format!("cannot write a chunk: {e}"))?;
+                    last_flush = Instant::now();
+                }
+            }
+        })
+        .expect("cannot start the MCAP writer thread")
+}
+
+/// The recording loop's side of the file: numbers each channel's messages,
+/// stamps their receive time and hands them to the writer thread.
 struct Out {
-    w: Mcap,
+    tx: crossbeam::channel::Sender<Job>,
     seqs: BTreeMap<u16, u32>,
     stats: RecordStats,
     image: u16,
 }
 
 impl Out {
-    /// Writes `v` on `channel` at `log_time`; a failed write is logged.
+    /// Writes `v` on `channel` at `log_time`.
     fn put(&mut self, channel: u16, log_time: u64, v: &Value) {
-        self.put_bytes(channel, log_time, v.to_string().as_bytes());
+        self.put_bytes(channel, log_time, v.to_string().into_bytes());
     }
 
-    /// Writes the message `data` on `channel` at `log_time`.
-    fn put_bytes(&mut self, channel: u16, log_time: u64, data: &[u8]) {
+    /// Writes the message `data` on `channel` at `log_time` (publish time:
+    /// now, when the recorder received it). A writer that has stopped (its
+    /// error is reported at the end) takes nothing more.
+    fn put_bytes(&mut self, channel: u16, log_time: u64, data: Vec<u8>) {
         let seq = self.seqs.entry(channel).or_insert(0);
         *seq += 1;
         let header = mcap::records::MessageHeader {
@@ -344,17 +385,14 @@ impl Out {
             log_time,
             publish_time: monotonic_ns(),
         };
-        match self.w.write_to_known_channel(&header, data) {
-            Ok(()) => self.stats.messages += 1,
-            Err(err) => tracing::warn!("cannot write a message: {err}"),
-        }
+        let _ = self.tx.send((header, data));
     }
 
     /// Writes an encoded frame (the image message's JSON).
     fn image(&mut self, (seq, ts, r): (u64, u64, Result<Vec<u8>, String>)) {
         match r {
             Ok(json) => {
-                self.put_bytes(self.image, ts, &json);
+                self.put_bytes(self.image, ts, json);
                 self.stats.frames_written += 1;
             }
             Err(err) => {
@@ -428,19 +466,6 @@ impl Encoder {
         let thread = std::thread::Builder::new()
             .name("image-encoder".into())
             .spawn(move || {
-                // Encoding is the recorder's one heavy job and it starts
-                // when a frame arrives, just as vision starts on the same
-                // frame: at the lowest priority it waits for vision rather
-                // than competing with it (and drops frames, counted, when
-                // the machine has no time to spare).
-                // SAFETY: setpriority on the calling thread (who = 0; the
-                // nice value is per thread on Linux); no memory involved.
-                if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 19) } != 0 {
-                    tracing::warn!(
-                        "cannot lower the encoder's priority: {}",
-                        std::io::Error::last_os_error()
-                    );
-                }
                 while let Ok(f) = in_rx.recv() {
                     let r = image_message(&f, quality, raw);
                     if out_tx.send((f.seq, f.timestamp_ns, r)).is_err() {
@@ -592,8 +617,10 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
     }
     ready();
 
+    let (tx, jobs) = crossbeam::channel::unbounded();
+    let writer = spawn_writer(w, jobs, opts.flush_every);
     let mut out = Out {
-        w,
+        tx,
         seqs: BTreeMap::new(),
         stats: RecordStats::default(),
         image: ch.image,
@@ -604,7 +631,6 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
     let mut pending: Option<(RawFrame, Instant)> = None;
     let mut last_track: Option<TrackState> = None;
     let started = Instant::now();
-    let mut last_flush = Instant::now();
     let mut stopping = false;
     while !stopping {
         // One more pass after the stop request takes what is still queued.
@@ -700,9 +726,9 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
                 out.put(*channel, h.timestamp_ns, &heartbeat_json(&h));
             }
         }
-        if last_flush.elapsed() >= opts.flush_every {
-            out.w.flush().map_err(e)?;
-            last_flush = Instant::now();
+        if writer.is_finished() {
+            // It stopped on an error: report it below.
+            break;
         }
         if idle && !stopping {
             if let Some(f) = &frames {
@@ -716,7 +742,12 @@ pub fn record(opts: &RecordOptions, ready: &mut dyn FnMut(), stop: &dyn Fn() -> 
     while let Ok(done) = encoder.rx.try_recv() {
         out.image(done);
     }
-    let (mut w, stats) = (out.w, out.stats);
+    let Out { tx, mut stats, .. } = out;
+    drop(tx);
+    let (mut w, written) = writer
+        .join()
+        .map_err(|_| "the MCAP writer thread panicked".to_string())??;
+    stats.messages = written;
     let meta = mcap::records::Metadata {
         name: "pipetrack.recorder".into(),
         metadata: BTreeMap::from([
