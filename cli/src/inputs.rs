@@ -69,7 +69,7 @@ pub fn inputs(paths: &[PathBuf]) -> impl Iterator<Item = Input> + '_ {
                     Some(Input {
                         name: format!("{shown}#{k}"),
                         stem: format!("{base}-{k:06}"),
-                        frame,
+                        frame: frame.map_err(|e| e.to_string()),
                         recorded: true,
                         ends_path: frames.peek().is_none(),
                     })

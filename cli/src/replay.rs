@@ -158,8 +158,8 @@ pub fn replay(path: &Path, config: Option<&Path>) -> Result<ReplaySummary, Strin
     for frame in read::frames(path)? {
         let frame = match frame {
             Ok(f) => f,
-            Err(e) if e.contains("unreadable from") => break,
-            Err(_) => {
+            Err(read::FrameError::Unreadable(_)) => break,
+            Err(read::FrameError::Image(_)) => {
                 summary.undecodable_frames += 1;
                 continue;
             }

@@ -167,21 +167,44 @@ pub fn config_text(path: &Path) -> Result<Option<String>, String> {
     Ok(m.config.take())
 }
 
+/// Why [`frames`] gave no frame.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FrameError {
+    /// The file cannot be read from here on (it ends early, or a read
+    /// failed); the iteration ends after this item.
+    Unreadable(String),
+    /// This image could not be decoded; the next one follows.
+    Image(String),
+}
+
+impl std::fmt::Display for FrameError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FrameError::Unreadable(e) | FrameError::Image(e) => f.write_str(e),
+        }
+    }
+}
+
 /// The frames of a recording, in file order, each with its capture time
 /// (`meta.timestamp_ns`) and its index among the file's images
-/// (`meta.seq`). An image that cannot be decoded is an `Err` item naming
-/// its index; the next ones still come.
-pub fn frames(path: &Path) -> Result<impl Iterator<Item = Result<FrameBuf, String>>, String> {
+/// (`meta.seq`). An image that cannot be decoded is a [`FrameError::Image`]
+/// naming its index, and the next ones still come; the end of a file cut
+/// short is one [`FrameError::Unreadable`].
+pub fn frames(path: &Path) -> Result<impl Iterator<Item = Result<FrameBuf, FrameError>>, String> {
     let mut index = 0u64;
     Ok(Messages::open(path)?.filter_map(move |m| match m {
-        Err(e) => Some(Err(e)),
+        Err(e) => Some(Err(FrameError::Unreadable(e))),
         Ok(m) if m.topic == IMAGE_TOPIC => {
             let k = index;
             index += 1;
-            Some(decode_image(&m).map_err(|e| format!("image {k}: {e}")).map(|mut f| {
-                f.meta.seq = k;
-                f
-            }))
+            Some(
+                decode_image(&m)
+                    .map_err(|e| FrameError::Image(format!("image {k}: {e}")))
+                    .map(|mut f| {
+                        f.meta.seq = k;
+                        f
+                    }),
+            )
         }
         Ok(_) => None,
     }))

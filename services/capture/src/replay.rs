@@ -23,6 +23,7 @@ use std::time::Duration;
 
 use pipetrack_common::ipc::monotonic_ns;
 use pipetrack_common::{FrameBuf, FrameMeta};
+use pipetrack_recorder::read::FrameError;
 
 use crate::config::ReplayConfig;
 use crate::source::{FrameSource, SourceError};
@@ -30,7 +31,7 @@ use crate::source::{FrameSource, SourceError};
 /// The longest recorded interval played as it was.
 const MAX_GAP_NS: u64 = 5_000_000_000;
 
-type Frames = Box<dyn Iterator<Item = Result<FrameBuf, String>>>;
+type Frames = Box<dyn Iterator<Item = Result<FrameBuf, FrameError>>>;
 
 /// The replay source.
 pub struct ReplaySource {
@@ -64,13 +65,13 @@ impl ReplaySource {
         let first = loop {
             match frames.next() {
                 Some(Ok(f)) => break f,
-                Some(Err(e)) if e.contains("unreadable from") => {
+                Some(Err(FrameError::Unreadable(e))) => {
                     return Err(SourceError::Fatal(format!(
                         "{}: no readable frame ({e})",
                         cfg.path.display()
                     )))
                 }
-                Some(Err(_)) => continue,
+                Some(Err(FrameError::Image(_))) => continue,
                 None => return Err(SourceError::Fatal(format!("{}: no frames", cfg.path.display()))),
             }
         };
@@ -91,11 +92,11 @@ impl ReplaySource {
         loop {
             match self.frames.next() {
                 Some(Ok(f)) => return Ok(f),
-                Some(Err(e)) if e.contains("unreadable from") => {
+                Some(Err(FrameError::Unreadable(e))) => {
                     tracing::warn!("replay: {e}");
                     self.frames = Box::new(std::iter::empty());
                 }
-                Some(Err(e)) => return Err(SourceError::Frame(e)),
+                Some(Err(FrameError::Image(e))) => return Err(SourceError::Frame(e)),
                 None => {
                     if !self.cfg.looped || self.played == 0 {
                         return Err(SourceError::Finished);
