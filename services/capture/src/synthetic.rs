@@ -118,19 +118,10 @@ impl FrameSource for SyntheticSource {
     }
 
     fn write_into(&mut self, out: &mut [u8]) -> Result<(), SourceError> {
-        let meta = self.held.ok_or_else(|| SourceError::Frame("no frame grabbed".into()))?;
-        let src = &self.out.frame.data[..meta.min_len()];
-        if out.len() != src.len() {
-            return Err(SourceError::Frame(format!(
-                "buffer of {} bytes for a {}-byte frame",
-                out.len(),
-                src.len()
-            )));
-        }
         // The renderer keeps its own buffers (they carry state between
         // frames), so this is the one copy of the synthetic camera.
-        out.copy_from_slice(src);
-        Ok(())
+        let held = self.held.map(|meta| &self.out.frame.data[..meta.min_len()]);
+        crate::source::write_held(held, out)
     }
 }
 
