@@ -22,7 +22,15 @@
 //!    fail the width range; a tile between two grout lines fails because the
 //!    floor beyond the grout is as bright as the tile; a lone shadow edge has
 //!    no partner; ripples and stripes are scored down by the runner-up ratio
-//!    and by the missing cross-shading of a flat stripe.
+//!    and by the missing cross-shading of a flat stripe. A pair whose
+//!    accumulator lines look too tapered is judged again on lines fitted to
+//!    its edge points (the bins are 1°). A pair too narrow where it verifies
+//!    is a rope. A band through which the floor's own texture runs on (tile
+//!    grout across a painted lane, ripples through a shadow: interior and
+//!    flanks correlated along the axis) is part of the floor and loses most
+//!    of its score. A pipe that enters across the border and ends inside
+//!    the frame is judged on its own stretch when that stretch is long
+//!    enough ([`RobustParams::min_end_length`]).
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
 //!    middle row, so a gently curved pipe is measured by its tangent there;
 //!    when the straight part of a bending pipe ends short of the middle row,
@@ -85,11 +93,22 @@ pub struct RobustParams {
     /// Shortest stretch of the pair inside the frame worth judging, as a
     /// fraction of the shorter image side.
     pub min_visible_length: f32,
+    /// Shortest stretch of a pipe that ends inside the frame (enters across
+    /// the border and stops) for it to be judged on that stretch alone, as
+    /// a fraction of the shorter image side.
+    pub min_end_length: f32,
     /// A band whose edges both run within this angle of a tile grid's lines
     /// (modulo 90°) is taken for a lane stripe, degrees.
     pub grid_tolerance_deg: f32,
     /// Factor on the score and confidence of such a band.
     pub grid_penalty: f32,
+    /// A band through which the floor's texture runs on ([`Candidate::through`],
+    /// either sign) is part of the floor: from the first value of |through|
+    /// its score and confidence fall linearly, to `floor_penalty` times
+    /// at the second.
+    pub floor_through: (f32, f32),
+    /// Factor on the score and confidence of a band the floor runs through.
+    pub floor_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
@@ -107,7 +126,7 @@ impl Default for RobustParams {
             min_width: 0.03,
             max_width: 0.3,
             max_taper_deg: 8.0,
-            max_width_ratio: 1.8,
+            max_width_ratio: 3.0,
             min_gradient: 16.0,
             edge_median_factor: 1.8,
             min_line_fraction: 0.06,
@@ -117,8 +136,11 @@ impl Default for RobustParams {
             full_shading: 0.25,
             full_good_fraction: 0.6,
             min_visible_length: 0.45,
+            min_end_length: 0.6,
             grid_tolerance_deg: 2.0,
             grid_penalty: 0.5,
+            floor_through: (0.25, 0.45),
+            floor_penalty: 0.2,
             min_confidence: 0.45,
             refine_band: 0.3,
             walk_band: 0.06,
@@ -149,6 +171,17 @@ pub struct Candidate {
     pub shading: f32,
     /// Whether both edges run along a tile grid seen in the frame.
     pub grid_aligned: bool,
+    /// Correlation of the band's interior with the floor beside it along
+    /// the axis, in the unsmoothed projection (see [`Pass::floor_through`]):
+    /// near 1 when the floor's own texture (tile grout, ripples crossing
+    /// it) runs on through the band, as through a painted lane stripe or a
+    /// shadow; near 0 for a pipe, which hides the floor.
+    pub through: f32,
+    /// Length of the pipe's stretch when it ends inside the frame (judged
+    /// on that stretch alone, see [`Pass::verify`]), half-resolution px.
+    pub ends_in_frame: Option<f32>,
+    /// Whether `through` was measured (only the best few are).
+    pub floor_checked: bool,
     /// Rows (centred, half resolution, top first) of the longest stretch of
     /// good stations along the axis (single failing stations bridged).
     pub good_rows: [f32; 2],
@@ -228,6 +261,10 @@ struct Pass {
     peaks: Vec<Peak>,
     candidates: Vec<Candidate>,
     fit: Vec<(f32, f32)>,
+    /// Peak lines refined on this frame: (peak line, rising, refined).
+    refined: Vec<(LineHalf, bool, LineHalf)>,
+    /// Edge points near a line being refined (centred coordinates).
+    near: Vec<(f32, f32)>,
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
@@ -577,9 +614,30 @@ impl Pass {
             .sort_unstable_by(|x, y| y.in_hint.cmp(&x.in_hint).then(y.votes.cmp(&x.votes)));
         let n = self.candidates.len().min(params.max_verified);
         self.verified = n;
+        self.refined.clear();
         for i in 0..n {
             let mut c = self.candidates[i];
             self.verify(params, raw, &mut c);
+            if c.score == 0.0 {
+                // The accumulator's lines are good to a bin or two, which
+                // can make a pipe's edges look tapered: try again on lines
+                // fitted to their points.
+                let mut r = c;
+                r.left = self.refined_line(&c.left, c.sign > 0.0);
+                r.right = self.refined_line(&c.right, c.sign < 0.0);
+                let taper = geometry::angle_diff_deg(r.left.angle as f64, r.right.angle as f64).abs();
+                let width = pair_width(&r.left, &r.right);
+                if (r.left != c.left || r.right != c.right)
+                    && taper <= p.max_taper_deg as f64
+                    && width >= min_w
+                    && width <= max_w
+                {
+                    self.verify(params, raw, &mut r);
+                    if r.score > 0.0 {
+                        c = r;
+                    }
+                }
+            }
             self.candidates[i] = c;
         }
         // A tiled floor: bands along its grid are painted lane stripes far
@@ -594,8 +652,30 @@ impl Pass {
                 }
             }
         }
+        // The floor's texture running on through a band (grout across a
+        // lane stripe, ripples through a shadow) makes it part of the
+        // floor. Measured only where it can change the outcome: until the
+        // best [`FLOOR_CHECKED`] candidates have been measured, the best
+        // unmeasured one is, and the order is redone.
+        let mut candidates = std::mem::take(&mut self.candidates);
+        let verified = &mut candidates[..n];
+        loop {
+            verified.sort_unstable_by(|x, y| y.score.total_cmp(&x.score));
+            let next = verified
+                .iter()
+                .take(FLOOR_CHECKED)
+                .position(|c| !c.floor_checked && c.score > 0.0);
+            let Some(i) = next else { break };
+            let c = &mut verified[i];
+            c.through = self.floor_through(c);
+            c.floor_checked = true;
+            let (onset, full) = params.floor_through;
+            let f = 1.0 - (1.0 - params.floor_penalty) * ((c.through.abs() - onset) / (full - onset)).clamp(0.0, 1.0);
+            c.score *= f;
+            c.confidence *= f;
+        }
+        self.candidates = candidates;
         let verified = &mut self.candidates[..n];
-        verified.sort_unstable_by(|x, y| y.score.total_cmp(&x.score));
         let passing = |c: &&Candidate| c.confidence >= params.min_confidence;
         let best = *verified.iter().find(passing).or(verified.first())?;
         let mut chosen = verified
@@ -617,8 +697,8 @@ impl Pass {
             .count();
         chosen.confidence *= match twins {
             0 => 1.0,
-            1 => 0.85,
-            _ => 0.55,
+            1 => 0.7,
+            _ => 0.35,
         };
         Some(chosen)
     }
@@ -665,12 +745,16 @@ impl Pass {
         let (mut wmin, mut wmax) = (f32::MAX, 0f32);
         let mut valid = 0usize;
         let mut good = 0usize;
+        let mut good_flags = 0u64;
+        let mut widths = [0f32; STATIONS];
         let mut contrasts = [0f32; STATIONS];
+        // Station index of the first and last valid station.
+        let (mut first_valid, mut last_valid) = (None::<usize>, 0usize);
         // The longest run of good stations (one failing station bridged).
         let (mut run, mut best_run) = (None::<(usize, usize)>, None::<(usize, usize)>);
         let mut profile = [0f32; 9];
         let mut profiled = 0usize;
-        for s in 0..STATIONS {
+        for (s, station_width) in widths.iter_mut().enumerate() {
             let t = -reach + (s as f32 + 0.5) * (2.0 * reach / STATIONS as f32);
             let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
             // Where the station's cross-line p + u·m meets each edge line n·x = ρ.
@@ -686,6 +770,7 @@ impl Pass {
                 wmin = wmin.min(width);
                 wmax = wmax.max(width);
             }
+            *station_width = width;
             let mut inner = [0f32; 7];
             let mut ok = true;
             for (k, v) in inner.iter_mut().enumerate() {
@@ -713,9 +798,12 @@ impl Pass {
             let i_in = sorted[3];
             let cmin = (c.sign * (i_in - sl)).min(c.sign * (i_in - sr));
             contrasts[valid] = cmin;
+            first_valid.get_or_insert(s);
+            last_valid = s;
             valid += 1;
             if cmin >= params.min_contrast {
                 good += 1;
+                good_flags |= 1u64 << s;
                 run = match run {
                     Some((a, b)) if s <= b + 2 => Some((a, s)),
                     _ => Some((s, s)),
@@ -768,10 +856,37 @@ impl Pass {
             }
             None => [0.0, 0.0],
         };
+        // Ropes and thin lines: too narrow where the pair verifies (its
+        // edges may converge or spread elsewhere).
+        if let Some((a, b)) = best_run {
+            if widths[(a + b) / 2] < min_w {
+                c.confidence = 0.0;
+                c.score = 0.0;
+                return;
+            }
+        }
         let cs = &mut contrasts[..valid];
         cs.sort_unstable_by(f32::total_cmp);
         c.contrast = cs[(valid * 7) / 10];
         c.good_fraction = good as f32 / valid as f32;
+        // A pipe that ends inside the frame (it enters across the border
+        // and stops): judged on its own stretch, when that stretch starts at
+        // the border, is long enough, and nothing of it shows beyond.
+        let mut ends_in_frame = None;
+        if let (Some((a, b)), Some(fv)) = (best_run, first_valid) {
+            let run_len = (b - a + 1) as f32 * spacing;
+            let at_border = a <= fv + 1 || b + 1 >= last_valid;
+            let good_in_run = (a..=b).filter(|&s| good_flags & (1u64 << s) != 0).count();
+            if at_border
+                && good_in_run + 1 >= good
+                && run_len >= params.min_end_length * w.min(h) as f32
+                && good_in_run as f32 / (b - a + 1) as f32 > c.good_fraction
+            {
+                c.good_fraction = good_in_run as f32 / (b - a + 1) as f32;
+                ends_in_frame = Some(run_len);
+                c.ends_in_frame = ends_in_frame;
+            }
+        }
         // Cylinder shading: a pipe lit from above is brighter along its middle
         // than at its rims; a painted stripe is flat.
         let prof = profile.map(|v| v / profiled.max(1) as f32);
@@ -790,8 +905,8 @@ impl Pass {
         } else {
             (hi - lo) / raw_contrast.max(1.0)
         };
-        let length_l = visible_length(&c.left, w, h);
-        let length_r = visible_length(&c.right, w, h);
+        let length_l = ends_in_frame.unwrap_or_else(|| visible_length(&c.left, w, h));
+        let length_r = ends_in_frame.unwrap_or_else(|| visible_length(&c.right, w, h));
         let cov_l = self.line_votes(&c.left, c.sign > 0.0) as f32 / (2.0 * length_l.max(1.0));
         let cov_r = self.line_votes(&c.right, c.sign < 0.0) as f32 / (2.0 * length_r.max(1.0));
         c.coverage = cov_l.min(cov_r);
@@ -804,6 +919,92 @@ impl Pass {
             * sat(c.contrast, 3.0 * params.min_contrast).sqrt()
             * sat(c.coverage, 0.3).sqrt()
             * shaded;
+    }
+
+    /// How much the floor's texture runs on through the band of `c`.
+    ///
+    /// Along the axis, every [`THROUGH_STEP`] px (half resolution) inside
+    /// the frame, three means of the unsmoothed projection across it: the
+    /// interior (5 samples over 20–80 % of the width) and each side (3
+    /// samples from 2 px to 2 px + 25 % of the width beyond the edge). Each
+    /// profile is high-passed (minus its running mean over 9 steps); the
+    /// result is the Pearson correlation of the interior's with the mean of
+    /// the two sides', or 0 with fewer than 24 steps or no texture.
+    fn floor_through(&self, c: &Candidate) -> f32 {
+        const MAX_STEPS: usize = 512;
+        let img = &self.proj;
+        let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let a = mean_angle(c.left.angle, c.right.angle).to_radians();
+        let (dx, dy) = (a.sin(), -a.cos());
+        let m = (-dy, dx);
+        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let mid = (
+            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
+            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
+        );
+        let sample = |x: f32, y: f32| -> Option<f32> {
+            let (xi, yi) = ((x + cx).round(), (y + cy).round());
+            (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
+        };
+        let reach = (w as f32).hypot(h as f32) / 2.0;
+        let mut inner = [0f32; MAX_STEPS];
+        let mut outer = [0f32; MAX_STEPS];
+        let mut n = 0;
+        let mut t = -reach;
+        while t <= reach && n < MAX_STEPS {
+            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+            t += THROUGH_STEP;
+            let cross = |nv: (f32, f32), rho: f32| (rho - (nv.0 * px + nv.1 * py)) / (nv.0 * m.0 + nv.1 * m.1);
+            let (ul, ur) = (cross(nl, c.left.rho), cross(nr, c.right.rho));
+            let width = ur - ul;
+            if width <= 2.0 {
+                continue;
+            }
+            let at = |u: f32| sample(px + u * m.0, py + u * m.1);
+            let mean = |from: f32, to: f32, k: usize| -> Option<f32> {
+                let mut sum = 0.0;
+                for i in 0..k {
+                    sum += at(from + (to - from) * i as f32 / (k - 1) as f32)?;
+                }
+                Some(sum / k as f32)
+            };
+            let far = 2.0 + 0.25 * width;
+            let (Some(i), Some(l), Some(r)) = (
+                mean(ul + 0.2 * width, ul + 0.8 * width, 5),
+                mean(ul - far, ul - 2.0, 3),
+                mean(ur + 2.0, ur + far, 3),
+            ) else {
+                continue;
+            };
+            inner[n] = i;
+            outer[n] = (l + r) / 2.0;
+            n += 1;
+        }
+        if n < 16 {
+            return 0.0;
+        }
+        let high_pass = |v: &mut [f32]| {
+            let mut out = [0f32; MAX_STEPS];
+            for k in 0..v.len() {
+                let (a, b) = (k.saturating_sub(4), (k + 5).min(v.len()));
+                let mean = v[a..b].iter().sum::<f32>() / (b - a) as f32;
+                out[k] = v[k] - mean;
+            }
+            v.copy_from_slice(&out[..v.len()]);
+        };
+        high_pass(&mut inner[..n]);
+        high_pass(&mut outer[..n]);
+        let (mut sio, mut sii, mut soo) = (0f32, 0f32, 0f32);
+        for k in 0..n {
+            sio += inner[k] * outer[k];
+            sii += inner[k] * inner[k];
+            soo += outer[k] * outer[k];
+        }
+        if sii <= 1e-3 || soo <= 1e-3 {
+            return 0.0;
+        }
+        sio / (sii * soo).sqrt()
     }
 
     /// Votes the accumulator holds for `line` with the given polarity
@@ -894,10 +1095,76 @@ impl Pass {
         }
     }
 
+    /// `line` (an accumulator peak's) fitted to its own edge points: one
+    /// scan gathers the edge points within 6 px of it whose gradient agrees
+    /// with its polarity within 12°; then three rounds of total-least-squares
+    /// fits on those within 3, 2 and 1.5 px of the previous round's line,
+    /// so that a line a bin or two off gathers its points from the middle
+    /// outwards. The peak's line is kept when a round has fewer than 16
+    /// points or turns it by more than 3°. Each peak is fitted once per
+    /// frame (cached in `self.refined`).
+    fn refined_line(&mut self, line: &LineHalf, rising: bool) -> LineHalf {
+        if let Some(&(_, _, r)) = self.refined.iter().find(|(l, up, _)| l == line && *up == rising) {
+            return r;
+        }
+        let (w, h) = (self.smooth.width(), self.smooth.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let (nx, ny) = line.normal();
+        let cos_tol = 12f32.to_radians().cos();
+        let mut near = std::mem::take(&mut self.near);
+        near.clear();
+        for p in &self.points {
+            let (x, y) = (p.x - cx, p.y - cy);
+            if (x * nx + y * ny - line.rho).abs() > 6.0 {
+                continue;
+            }
+            let along = (p.gx * nx + p.gy * ny) / p.gx.hypot(p.gy).max(1e-6);
+            if (rising && along >= cos_tol) || (!rising && along <= -cos_tol) {
+                near.push((x, y));
+            }
+        }
+        let mut fit = std::mem::take(&mut self.fit);
+        let mut out = *line;
+        for tol in [3.0, 2.0, 1.5] {
+            let (mx, my) = out.normal();
+            fit.clear();
+            fit.extend(near.iter().filter(|&&(x, y)| (x * mx + y * my - out.rho).abs() <= tol));
+            match (fit.len() >= 16).then(|| fit_line(&fit, &out)).flatten() {
+                Some(r) if angle_gap_deg(r.angle, line.angle) <= 3.0 => out = r,
+                _ => break,
+            }
+        }
+        self.fit = fit;
+        self.near = near;
+        self.refined.push((*line, rising, out));
+        out
+    }
+
     /// Total-least-squares fit of the edge points within 2 px of `line` whose
     /// gradient agrees with it, restricted to rows within `band` of the middle
     /// row when enough such points exist.
     fn refit(&mut self, line: &LineHalf, rising: bool, band: f32, w: usize, h: usize) -> Option<LineHalf> {
+        let out = self.refit_within(line, rising, band, 2.0, 12, w, h);
+        if out.is_some() || band == f32::MAX {
+            return out;
+        }
+        self.refit_within(line, rising, f32::MAX, 2.0, 2, w, h)
+    }
+
+    /// The fit of [`refit`](Self::refit) on the points within `tol` px of
+    /// `line` and `band` rows of the middle row, `None` with fewer than
+    /// `min_points`.
+    #[allow(clippy::too_many_arguments)]
+    fn refit_within(
+        &mut self,
+        line: &LineHalf,
+        rising: bool,
+        band: f32,
+        tol: f32,
+        min_points: usize,
+        w: usize,
+        h: usize,
+    ) -> Option<LineHalf> {
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let (nx, ny) = line.normal();
         let cos_tol = 12f32.to_radians().cos();
@@ -905,7 +1172,7 @@ impl Pass {
             fit.clear();
             for p in &self.points {
                 let (x, y) = (p.x - cx, p.y - cy);
-                if (x * nx + y * ny - line.rho).abs() > 2.0 || (p.y - cy).abs() > band {
+                if (x * nx + y * ny - line.rho).abs() > tol || (p.y - cy).abs() > band {
                     continue;
                 }
                 let g = p.gx.hypot(p.gy);
@@ -917,10 +1184,11 @@ impl Pass {
         };
         let mut fit = std::mem::take(&mut self.fit);
         gather(&mut fit, band);
-        if fit.len() < 12 {
-            gather(&mut fit, f32::MAX);
-        }
-        let out = fit_line(&fit, line);
+        let out = if fit.len() >= min_points {
+            fit_line(&fit, line)
+        } else {
+            None
+        };
         self.fit = fit;
         out
     }
@@ -1135,6 +1403,10 @@ struct WalkedAxis {
 
 /// Step of the walk along a bending pipe (`Pass::walk_band`), half-resolution pixels.
 const WALK_STEP: f32 = 3.0;
+/// How many of the best candidates of a pass [`Pass::floor_through`] measures.
+const FLOOR_CHECKED: usize = 3;
+/// Step along the axis of [`Pass::floor_through`]'s profiles, half-resolution px.
+const THROUGH_STEP: f32 = 2.0;
 /// A walk's centre needs this fraction of the verified stretch's contrast.
 const WALK_CONTRAST: f32 = 0.5;
 /// A walk started inside a verified stretch that crosses the middle row
