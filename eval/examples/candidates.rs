@@ -28,6 +28,11 @@ fn truth_pipe(row: &str) -> Option<(f64, f64)> {
     Some((f.get(2)?.parse().ok()?, f.get(3)?.parse().unwrap_or(f64::NAN)))
 }
 
+/// A candidate's width, half-resolution px.
+fn pair_w(c: &pipetrack_vision::robust::Candidate) -> f32 {
+    (c.right.rho - c.left.rho).abs()
+}
+
 /// One line per image: what became of the candidate nearest the truth.
 fn classify(detector: &mut RobustDetector, path: &Path) -> Option<String> {
     let frame = pipetrack_eval::images::load_frame(path).ok()?;
@@ -35,8 +40,21 @@ fn classify(detector: &mut RobustDetector, path: &Path) -> Option<String> {
     let det = detector.detect(&frame.view(), None);
     let group = row.rsplit(',').next().unwrap_or("").to_owned();
     let Some((ta, to)) = truth_pipe(&row) else {
+        let win = detector
+            .candidates(detector.chosen_pass())
+            .first()
+            .map_or(String::new(), |c| {
+                format!(
+                    "win th{:.2} rep{:.2} sh{:.2} c{:.0} w{:.0}",
+                    c.through,
+                    c.repeat,
+                    c.shading,
+                    c.contrast,
+                    pair_w(c)
+                )
+            });
         return Some(format!(
-            "{group:18} no-pipe found={} conf {:.2}",
+            "{group:18} no-pipe found={} conf {:.2} {win}",
             det.found, det.confidence
         ));
     };
@@ -103,7 +121,14 @@ fn classify(detector: &mut RobustDetector, path: &Path) -> Option<String> {
         detector
             .candidates(detector.chosen_pass())
             .first()
-            .map_or(String::new(), |c| format!("win th{:.2}", c.through))
+            .map_or(String::new(), |c| format!(
+                "win th{:.2} rep{:.2} sh{:.2} c{:.0} w{:.0}",
+                c.through,
+                c.repeat,
+                c.shading,
+                c.contrast,
+                pair_w(c)
+            ))
     ))
 }
 
@@ -154,8 +179,8 @@ fn main() {
                     (m.angle_deg, m.offset_px, m.width_px)
                 });
                 println!(
-                    "  angle {a:6.1} offset {o:7.1} width {w:6.1} sign {:+} votes {:4} good {:.2} contrast {:5.1} cov {:.2} shading {:.2} grid {} th {:.2} ends {:?} rows [{:.0},{:.0}] score {:6.2} conf {:.2}",
-                    c.sign, c.votes, c.good_fraction, c.contrast, c.coverage, c.shading, c.grid_aligned as u8, c.through, c.ends_in_frame.map(|v| v.round()),
+                    "  angle {a:6.1} offset {o:7.1} width {w:6.1} sign {:+} votes {:4} good {:.2} contrast {:5.1} cov {:.2} shading {:.2} grid {} th {:.2} rep {:.2} ends {:?} rows [{:.0},{:.0}] score {:6.2} conf {:.2}",
+                    c.sign, c.votes, c.good_fraction, c.contrast, c.coverage, c.shading, c.grid_aligned as u8, c.through, c.repeat, c.ends_in_frame.map(|v| v.round()),
                     c.good_rows[0], c.good_rows[1], c.score, c.confidence
                 );
             }

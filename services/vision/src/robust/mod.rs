@@ -87,6 +87,13 @@ pub struct RobustParams {
     /// a band counts as fully cylinder-like; flatter bands lose up to half
     /// their score and confidence.
     pub full_shading: f32,
+    /// Cross-profile shading above which a band counts as uneven (several
+    /// things side by side rather than one pipe): from the first value its
+    /// score and confidence fall linearly, to `uneven_penalty` times at the
+    /// second.
+    pub uneven_shading: (f32, f32),
+    /// Factor on the score and confidence of an uneven band.
+    pub uneven_penalty: f32,
     /// Fraction of the stations along the axis that must show the pipe for
     /// full confidence (less is buried or occluded).
     pub full_good_fraction: f32,
@@ -109,6 +116,12 @@ pub struct RobustParams {
     pub floor_through: (f32, f32),
     /// Factor on the score and confidence of a band the floor runs through.
     pub floor_penalty: f32,
+    /// A band with bands like it on both sides ([`Candidate::repeat`]) is
+    /// periodic texture: from the first value its score and confidence fall
+    /// linearly, to `repeat_penalty` times at the second.
+    pub repeat: (f32, f32),
+    /// Factor on the score and confidence of a repeated band.
+    pub repeat_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
@@ -134,6 +147,8 @@ impl Default for RobustParams {
             max_verified: 12,
             min_contrast: 5.0,
             full_shading: 0.25,
+            uneven_shading: (1.2, 2.0),
+            uneven_penalty: 0.3,
             full_good_fraction: 0.6,
             min_visible_length: 0.45,
             min_end_length: 0.6,
@@ -141,6 +156,8 @@ impl Default for RobustParams {
             grid_penalty: 0.5,
             floor_through: (0.25, 0.45),
             floor_penalty: 0.2,
+            repeat: (0.4, 0.7),
+            repeat_penalty: 0.3,
             min_confidence: 0.45,
             refine_band: 0.3,
             walk_band: 0.06,
@@ -180,7 +197,11 @@ pub struct Candidate {
     /// Length of the pipe's stretch when it ends inside the frame (judged
     /// on that stretch alone, see [`Pass::verify`]), half-resolution px.
     pub ends_in_frame: Option<f32>,
-    /// Whether `through` was measured (only the best few are).
+    /// The weaker side's best band of the same width and sense beside the
+    /// pair, relative to the pair's own contrast (see [`Pass::repeats`]):
+    /// near 1 on ripples and other periodic texture, near 0 for a pipe.
+    pub repeat: f32,
+    /// Whether `through` and `repeat` were measured (only the best few are).
     pub floor_checked: bool,
     /// Rows (centred, half resolution, top first) of the longest stretch of
     /// good stations along the axis (single failing stations bridged).
@@ -668,9 +689,13 @@ impl Pass {
             let Some(i) = next else { break };
             let c = &mut verified[i];
             c.through = self.floor_through(c);
+            c.repeat = self.repeats(c);
             c.floor_checked = true;
-            let (onset, full) = params.floor_through;
-            let f = 1.0 - (1.0 - params.floor_penalty) * ((c.through.abs() - onset) / (full - onset)).clamp(0.0, 1.0);
+            let ramp = |v: f32, (onset, full): (f32, f32), penalty: f32| {
+                1.0 - (1.0 - penalty) * ((v - onset) / (full - onset)).clamp(0.0, 1.0)
+            };
+            let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
+                * ramp(c.repeat, params.repeat, params.repeat_penalty);
             c.score *= f;
             c.confidence *= f;
         }
@@ -914,6 +939,10 @@ impl Pass {
         // Ranking: more verified length, more contrast, better-covered edges.
         // A flat band (a painted stripe) is trusted less than a shaded one.
         let shaded = 0.5 + 0.5 * sat(c.shading, params.full_shading);
+        // An interior that varies across by more than its step to the bed
+        // is not one object (several ripples, a rope and its shadow).
+        let (onset, full) = params.uneven_shading;
+        let shaded = shaded * (1.0 - (1.0 - params.uneven_penalty) * sat(c.shading - onset, full - onset));
         c.score = c.good_fraction * c.contrast.max(0.0) * c.coverage.clamp(0.0, 1.0).sqrt() * shaded;
         c.confidence = sat(c.good_fraction, params.full_good_fraction)
             * sat(c.contrast, 3.0 * params.min_contrast).sqrt()
@@ -1007,6 +1036,105 @@ impl Pass {
         sio / (sii * soo).sqrt()
     }
 
+    /// Whether the band of `c` repeats beside itself, as ripple troughs do.
+    ///
+    /// The cross profile of the smoothed plane, averaged along the axis
+    /// (every [`REPEAT_STEP`] px inside the frame), over ±(3.5 widths + 6 px)
+    /// of the axis (at most 96 bins each side) in bins of a twelfth of the
+    /// width (at least 1 px). A band's contrast at centre u is its
+    /// interior mean (|v − u| ≤ 0.35 w) against each flank's mean (0.5 w + 2
+    /// to 0.9 w + 2 px beyond the centre), in the pair's sense, the smaller
+    /// of the two. The result is the smaller over the two sides of the best
+    /// band centred at least one width from the axis, divided by the pair's
+    /// own contrast at u = 0; 0 when that contrast is not positive.
+    fn repeats(&self, c: &Candidate) -> f32 {
+        const MAX_HALF: usize = 96;
+        let img = &self.smooth;
+        let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let a = mean_angle(c.left.angle, c.right.angle).to_radians();
+        let (dx, dy) = (a.sin(), -a.cos());
+        let m = (-dy, dx);
+        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let mid = (
+            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
+            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
+        );
+        let wd = pair_width(&c.left, &c.right).abs();
+        if wd < 2.0 {
+            return 0.0;
+        }
+        // Bins of `bin` px (about a twelfth of the width), `half` each side.
+        let bin = (wd / 12.0).round().max(1.0);
+        let half = (((3.5 * wd + 6.0) / bin).ceil() as usize).min(MAX_HALF);
+        let mut sum = [0f32; 2 * MAX_HALF + 1];
+        let mut cnt = [0u16; 2 * MAX_HALF + 1];
+        let reach = (w as f32).hypot(h as f32) / 2.0;
+        let mut t = -reach;
+        while t <= reach {
+            let (px, py) = (mid.0 + t * dx + cx, mid.1 + t * dy + cy);
+            t += REPEAT_STEP;
+            if px < 0.0 || py < 0.0 || px >= w as f32 || py >= h as f32 {
+                continue;
+            }
+            for k in 0..=2 * half {
+                let u = (k as f32 - half as f32) * bin;
+                let (x, y) = ((px + u * m.0).round(), (py + u * m.1).round());
+                if x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32 {
+                    sum[k] += img.get(x as usize, y as usize) as f32;
+                    cnt[k] += 1;
+                }
+            }
+        }
+        let n = 2 * half + 1;
+        // Prefix sums of the bin means (bins seen fewer than 4 times are missing).
+        let mut pre = [0f32; 2 * MAX_HALF + 2];
+        let mut seen = [0u16; 2 * MAX_HALF + 2];
+        for k in 0..n {
+            let (v, ok) = if cnt[k] >= 4 {
+                (sum[k] / cnt[k] as f32, 1)
+            } else {
+                (0.0, 0)
+            };
+            pre[k + 1] = pre[k] + v;
+            seen[k + 1] = seen[k] + ok;
+        }
+        // Mean over the bins whose centres lie in [from, to] px.
+        let mean = |from: f32, to: f32| -> Option<f32> {
+            let (a, b) = (
+                (from / bin).round() + half as f32,
+                (to / bin).round() + half as f32 + 1.0,
+            );
+            if a < 0.0 || b > n as f32 || b <= a {
+                return None;
+            }
+            let (a, b) = (a as usize, b as usize);
+            let k = seen[b] - seen[a];
+            (k as usize == b - a).then(|| (pre[b] - pre[a]) / k as f32)
+        };
+        let band = |u: f32| -> Option<f32> {
+            let inner = mean(u - 0.35 * wd, u + 0.35 * wd)?;
+            let left = mean(u - 0.9 * wd - 2.0, u - 0.5 * wd - 2.0)?;
+            let right = mean(u + 0.5 * wd + 2.0, u + 0.9 * wd + 2.0)?;
+            Some((c.sign * (inner - left)).min(c.sign * (inner - right)))
+        };
+        let Some(own) = band(0.0).filter(|&b| b > 0.0) else {
+            return 0.0;
+        };
+        let side = |dir: f32| -> f32 {
+            let mut best = 0f32;
+            let mut u = wd;
+            while u <= half as f32 * bin {
+                if let Some(b) = band(dir * u) {
+                    best = best.max(b);
+                }
+                u += bin;
+            }
+            best
+        };
+        side(-1.0).min(side(1.0)) / own
+    }
+
     /// Votes the accumulator holds for `line` with the given polarity
     /// (relative to the line's own normal), after folding the line back into
     /// the accumulator's angle range (which flips ρ and the polarity).
@@ -1036,12 +1164,24 @@ impl Pass {
         // middle row (`walk_band`) when that stretch does not reach it.
         let walk_band = params.walk_band * h as f32;
         let [top, bottom] = c.good_rows;
+        // A walk from a stretch that does not reach the middle row is kept
+        // only when it is a plausible continuation of that stretch: its axis
+        // passes within half a width of where the walk started and turns
+        // by at most `WALK_MAX_TURN_DEG` (a walk that wandered onto a patch
+        // edge or across ripples does neither).
+        let continues = |a: &WalkedAxis| {
+            let straight = mean_angle(fitted[0].angle, fitted[1].angle);
+            let walked = a.up.0.atan2(-a.up.1).to_degrees();
+            let (ex, ey) = (a.start.0 - a.point.0, a.start.1 - a.point.1);
+            let miss = (ex * a.up.1 - ey * a.up.0).abs();
+            angle_gap_deg(walked, straight) <= WALK_MAX_TURN_DEG && miss <= 0.5 * a.width
+        };
         let walked = if bottom < -walk_band {
             // Verified above the middle row only: walk down to it.
-            self.walk_band(params, c, walk_band, bottom, true)
+            self.walk_band(params, c, walk_band, bottom, true).filter(continues)
         } else if top > walk_band {
             // Below it only: walk up.
-            self.walk_band(params, c, walk_band, top, false)
+            self.walk_band(params, c, walk_band, top, false).filter(continues)
         } else if bottom > 3.0 * walk_band && top > -2.0 * walk_band {
             // Verified across the middle row but ending just above it: the
             // pipe may bend there, which shows when the band is followed up
@@ -1066,6 +1206,7 @@ impl Pass {
                     point: (px, py),
                     up: (dx, dy),
                     width: wd,
+                    ..
                 }) => {
                     let side = if k == 0 { -0.5 } else { 0.5 } * wd;
                     let (ex, ey) = (px + cx - dy * side, py + cy + dx * side);
@@ -1244,7 +1385,8 @@ impl Pass {
             (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
         );
         let t0 = (start_y - mid.1) / uy;
-        let mut centre = (mid.0 + t0 * ux, mid.1 + t0 * uy);
+        let start = (mid.0 + t0 * ux, mid.1 + t0 * uy);
+        let mut centre = start;
         // Walking toward the middle row: down (+y) from above it, up from below.
         let mut dir = if down == (uy > 0.0) { (ux, uy) } else { (-ux, -uy) };
         let width = pair_width(&c.left, &c.right).abs();
@@ -1356,7 +1498,12 @@ impl Pass {
         }
         let (point, d) = fit_axis(&centres[..k])?;
         let up = if d.1 <= 0.0 { d } else { (-d.0, -d.1) };
-        Some(WalkedAxis { point, up, width })
+        Some(WalkedAxis {
+            start,
+            point,
+            up,
+            width,
+        })
     }
 
     /// The part of `line` (half-res) covered by its supporting edge points,
@@ -1393,6 +1540,8 @@ impl Pass {
 /// (centred half-resolution coordinates).
 #[derive(Clone, Copy, Debug)]
 struct WalkedAxis {
+    /// Where the walk started, on the verified stretch's axis.
+    start: (f32, f32),
     /// A point on the axis near the middle row.
     point: (f32, f32),
     /// Unit direction along the axis, pointing up the image.
@@ -1405,6 +1554,8 @@ struct WalkedAxis {
 const WALK_STEP: f32 = 3.0;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
+/// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
+const REPEAT_STEP: f32 = 4.0;
 /// Step along the axis of [`Pass::floor_through`]'s profiles, half-resolution px.
 const THROUGH_STEP: f32 = 2.0;
 /// A walk's centre needs this fraction of the verified stretch's contrast.
@@ -1413,6 +1564,8 @@ const WALK_CONTRAST: f32 = 0.5;
 /// replaces the straight fit only when its tangent differs by more than
 /// this, degrees.
 const WALK_MIN_TURN_DEG: f32 = 8.0;
+/// Largest turn of a walk from a stretch that ends short of the middle row, degrees.
+const WALK_MAX_TURN_DEG: f32 = 60.0;
 /// Failing steps in a row the walk bridges before it gives up.
 const WALK_MAX_MISSES: usize = 3;
 /// The walk's direction is fitted through this many of its last centres.
