@@ -67,6 +67,11 @@ pub struct RobustParams {
     pub max_taper_deg: f32,
     /// Largest ratio of the pair's widest to narrowest width inside the frame.
     pub max_width_ratio: f32,
+    /// Gaussian smoothing of the despeckled projection before the
+    /// gradients: kernel size (an even size is taken as the next odd one,
+    /// 3 to 15) and sigma (0: OpenCV's rule for the size).
+    pub blur_size: usize,
+    pub blur_sigma: f64,
     /// Gradient noise floor: weakest edge ridge kept (L1 Sobel of the
     /// normalised projection).
     pub min_gradient: f32,
@@ -140,6 +145,8 @@ impl Default for RobustParams {
             max_width: 0.3,
             max_taper_deg: 8.0,
             max_width_ratio: 3.0,
+            blur_size: 7,
+            blur_sigma: 1.5,
             min_gradient: 16.0,
             edge_median_factor: 1.8,
             min_line_fraction: 0.06,
@@ -505,7 +512,14 @@ impl Pass {
         morphology::open3x3(&self.proj, &mut self.despeck, &mut self.morph);
         morphology::dilate3x3(&self.despeck, &mut self.morph);
         morphology::erode3x3(&self.morph, &mut self.despeck);
-        filter::gaussian_blur(&self.despeck, &mut self.smooth, 5, 0.0, &mut self.blur);
+        let ksize = (params.blur_size | 1).clamp(3, 15);
+        filter::gaussian_blur(
+            &self.despeck,
+            &mut self.smooth,
+            ksize,
+            params.blur_sigma,
+            &mut self.blur,
+        );
         laps.lap(Stage::Smooth);
         self.find_edge_points(params);
         laps.lap(Stage::Edges);
@@ -896,13 +910,19 @@ impl Pass {
         c.good_fraction = good as f32 / valid as f32;
         // A pipe that ends inside the frame (it enters across the border
         // and stops): judged on its own stretch, when that stretch starts at
-        // the border, is long enough, and nothing of it shows beyond.
+        // the border, reaches below the middle row, is long enough, and
+        // nothing of it shows beyond.
         let mut ends_in_frame = None;
         if let (Some((a, b)), Some(fv)) = (best_run, first_valid) {
             let run_len = (b - a + 1) as f32 * spacing;
             let at_border = a <= fv + 1 || b + 1 >= last_valid;
             let good_in_run = (a..=b).filter(|&s| good_flags & (1u64 << s) != 0).count();
+            // Seen from a forward-down camera, a pipe on the floor that ends
+            // in view comes from the near field: its stretch reaches below
+            // the middle row (a stretch in the upper half only is more often
+            // a lane rope or the far wall).
             if at_border
+                && c.good_rows[1] > 0.0
                 && good_in_run + 1 >= good
                 && run_len >= params.min_end_length * w.min(h) as f32
                 && good_in_run as f32 / (b - a + 1) as f32 > c.good_fraction
@@ -1665,6 +1685,13 @@ fn tile_grid(proj: &Plane, gx: &mut edges::I16Plane, gy: &mut edges::I16Plane) -
         .fold((0, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
     let across = window((best + 90) % 180);
     let (lo, hi) = (peak.min(across), peak.max(across));
+    if std::env::var_os("PT_DEBUG").is_some() {
+        eprintln!(
+            "grid: best {best} peak {peak} across {across} sum {sum} strong {strong} -> lo/sum {:.3} lo/hi {:.2}",
+            lo / sum,
+            lo / hi
+        );
+    }
     if lo >= 0.045 * sum && lo >= 0.3 * hi {
         // Gradient angle b is a line's normal: the line angle (from the
         // vertical) equals the normal's angle from the x axis.
