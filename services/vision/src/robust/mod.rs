@@ -1066,7 +1066,8 @@ impl Pass {
     /// to 0.9 w + 2 px beyond the centre), in the pair's sense, the smaller
     /// of the two. The result is the smaller over the two sides of the best
     /// band centred at least one width from the axis, divided by the pair's
-    /// own contrast at u = 0; 0 when that contrast is not positive.
+    /// own contrast at u = 0 (the one side that has room, near the border);
+    /// 0 when that contrast is not positive or neither side has room.
     fn repeats(&self, c: &Candidate) -> f32 {
         const MAX_HALF: usize = 96;
         let img = &self.smooth;
@@ -1141,18 +1142,25 @@ impl Pass {
         let Some(own) = band(0.0).filter(|&b| b > 0.0) else {
             return 0.0;
         };
-        let side = |dir: f32| -> f32 {
-            let mut best = 0f32;
+        // The best band on one side; `None` when the frame leaves no room
+        // for one there.
+        let side = |dir: f32| -> Option<f32> {
+            let mut best = None::<f32>;
             let mut u = wd;
             while u <= half as f32 * bin {
                 if let Some(b) = band(dir * u) {
-                    best = best.max(b);
+                    best = Some(best.map_or(b, |x| x.max(b)));
                 }
                 u += bin;
             }
             best
         };
-        side(-1.0).min(side(1.0)) / own
+        let beside = match (side(-1.0), side(1.0)) {
+            (Some(l), Some(r)) => l.min(r),
+            (Some(v), None) | (None, Some(v)) => v,
+            (None, None) => 0.0,
+        };
+        beside.max(0.0) / own
     }
 
     /// Votes the accumulator holds for `line` with the given polarity
@@ -1685,13 +1693,6 @@ fn tile_grid(proj: &Plane, gx: &mut edges::I16Plane, gy: &mut edges::I16Plane) -
         .fold((0, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
     let across = window((best + 90) % 180);
     let (lo, hi) = (peak.min(across), peak.max(across));
-    if std::env::var_os("PT_DEBUG").is_some() {
-        eprintln!(
-            "grid: best {best} peak {peak} across {across} sum {sum} strong {strong} -> lo/sum {:.3} lo/hi {:.2}",
-            lo / sum,
-            lo / hi
-        );
-    }
     if lo >= 0.045 * sum && lo >= 0.3 * hi {
         // Gradient angle b is a line's normal: the line angle (from the
         // vertical) equals the normal's angle from the x axis.
