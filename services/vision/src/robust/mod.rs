@@ -977,8 +977,11 @@ impl Pass {
     /// interior (5 samples over 20–80 % of the width) and each side (3
     /// samples from 2 px to 2 px + 25 % of the width beyond the edge). Each
     /// profile is high-passed (minus its running mean over 9 steps); the
-    /// result is the Pearson correlation of the interior's with the mean of
-    /// the two sides', or 0 with fewer than 24 steps or no texture.
+    /// result is the Pearson correlation of the interior's with one side's,
+    /// the side whose correlation is larger in magnitude (a band inside a
+    /// lane stripe has the lane on one side and the tiles on the other,
+    /// whose responses to the grout are of opposite sign), or 0 with fewer
+    /// than 16 steps or no texture.
     fn floor_through(&self, c: &Candidate) -> f32 {
         const MAX_STEPS: usize = 512;
         let img = &self.proj;
@@ -998,7 +1001,8 @@ impl Pass {
         };
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let mut inner = [0f32; MAX_STEPS];
-        let mut outer = [0f32; MAX_STEPS];
+        let mut outer_l = [0f32; MAX_STEPS];
+        let mut outer_r = [0f32; MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;
         while t <= reach && n < MAX_STEPS {
@@ -1027,7 +1031,8 @@ impl Pass {
                 continue;
             };
             inner[n] = i;
-            outer[n] = (l + r) / 2.0;
+            outer_l[n] = l;
+            outer_r[n] = r;
             n += 1;
         }
         if n < 16 {
@@ -1043,17 +1048,27 @@ impl Pass {
             v.copy_from_slice(&out[..v.len()]);
         };
         high_pass(&mut inner[..n]);
-        high_pass(&mut outer[..n]);
-        let (mut sio, mut sii, mut soo) = (0f32, 0f32, 0f32);
-        for k in 0..n {
-            sio += inner[k] * outer[k];
-            sii += inner[k] * inner[k];
-            soo += outer[k] * outer[k];
+        high_pass(&mut outer_l[..n]);
+        high_pass(&mut outer_r[..n]);
+        let corr = |outer: &[f32]| {
+            let (mut sio, mut sii, mut soo) = (0f32, 0f32, 0f32);
+            for (i, o) in inner[..n].iter().zip(outer) {
+                sio += i * o;
+                sii += i * i;
+                soo += o * o;
+            }
+            if sii <= 1e-3 || soo <= 1e-3 {
+                0.0
+            } else {
+                sio / (sii * soo).sqrt()
+            }
+        };
+        let (l, r) = (corr(&outer_l[..n]), corr(&outer_r[..n]));
+        if l.abs() >= r.abs() {
+            l
+        } else {
+            r
         }
-        if sii <= 1e-3 || soo <= 1e-3 {
-            return 0.0;
-        }
-        sio / (sii * soo).sqrt()
     }
 
     /// Whether the band of `c` repeats beside itself, as ripple troughs do.

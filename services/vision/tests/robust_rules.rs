@@ -1,0 +1,211 @@
+//! The robust detector's scene rules, each on a pair of painted frames that
+//! differ only in what the rule looks at: the floor's texture running on
+//! through a band or hidden under it, a band alone or one of a periodic
+//! set, a pipe that ends in view from the near field or from the far field,
+//! a pipe and a rope.
+//!
+//! The frames are drawn here (not by the synthetic generator) so that each
+//! test controls its scene exactly: a flat floor with a little seeded noise,
+//! bands along an axis at `angle` degrees from the vertical through
+//! (centre x + `offset`, centre y), and a cylinder's shading across a pipe.
+
+use pipetrack_common::{FrameBuf, PixelFormat};
+use pipetrack_vision::robust::{Candidate, RobustDetector, RobustParams};
+
+const W: usize = 640;
+const H: usize = 480;
+
+/// A grey frame being painted, values 0–255 before the final rounding.
+struct Canvas {
+    v: Vec<f32>,
+}
+
+/// Across and along coordinates of pixel (x, y) for an axis at `angle`
+/// degrees from the vertical through (centre x + `offset`, centre y):
+/// `across` grows to the right of the axis, `along` down the image.
+fn axis_coords(x: usize, y: usize, angle: f32, offset: f32) -> (f32, f32) {
+    let (cx, cy) = ((W as f32 - 1.0) / 2.0 + offset, (H as f32 - 1.0) / 2.0);
+    let a = angle.to_radians();
+    let (dx, dy) = (x as f32 - cx, y as f32 - cy);
+    (dx * a.cos() + dy * a.sin(), -dx * a.sin() + dy * a.cos())
+}
+
+impl Canvas {
+    fn floor(level: f32) -> Self {
+        Canvas { v: vec![level; W * H] }
+    }
+
+    /// Lines of `value`, `width` px wide, every `period` px in x and in y.
+    fn grout(&mut self, period: usize, width: usize, value: f32) {
+        for y in 0..H {
+            for x in 0..W {
+                if x % period < width || y % period < width {
+                    self.v[y * W + x] = value;
+                }
+            }
+        }
+    }
+
+    /// A band of `width` px across the axis, over the stretch of the axis
+    /// with `along` in `[from, to]`; each pixel's value is `f(u)`, u the
+    /// position across the band from 0 (left edge) to 1 (right edge), and
+    /// pixels where `keep` says so are left alone.
+    #[allow(clippy::too_many_arguments)]
+    fn band(
+        &mut self,
+        angle: f32,
+        offset: f32,
+        width: f32,
+        from: f32,
+        to: f32,
+        f: impl Fn(f32) -> f32,
+        keep: impl Fn(usize, usize) -> bool,
+    ) {
+        for y in 0..H {
+            for x in 0..W {
+                let (across, along) = axis_coords(x, y, angle, offset);
+                let u = across / width + 0.5;
+                if (0.0..=1.0).contains(&u) && along >= from && along <= to && !keep(x, y) {
+                    self.v[y * W + x] = f(u);
+                }
+            }
+        }
+    }
+
+    /// The painted frame with seeded noise of ±3 grey levels, as RGB8.
+    fn frame(&self) -> FrameBuf {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut data = Vec::with_capacity(W * H * 3);
+        for &v in &self.v {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let noise = ((state >> 33) % 7) as f32 - 3.0;
+            let g = (v + noise).round().clamp(0.0, 255.0) as u8;
+            data.extend_from_slice(&[g, g, g]);
+        }
+        FrameBuf::from_vec(W as u32, H as u32, PixelFormat::Rgb8, data).unwrap()
+    }
+}
+
+/// A cylinder lit from above-left: bright along the middle, darker rims.
+fn cylinder(base: f32, amp: f32) -> impl Fn(f32) -> f32 {
+    move |u| base + amp * (1.0 - (2.0 * u - 0.8).powi(2)).max(0.0)
+}
+
+/// The verified candidate (of either pass) nearest to the band at
+/// (`angle`, `offset`), if any lies within 4° and 15 px.
+fn candidate_at(det: &RobustDetector, angle: f64, offset: f64) -> Option<Candidate> {
+    (0..det.passes())
+        .flat_map(|k| det.candidates(k).iter().copied())
+        .filter_map(|c| c.measure(W, H).map(|m| (c, m)))
+        .filter(|(_, m)| {
+            pipetrack_common::geometry::angle_diff_deg(m.angle_deg, angle).abs() <= 4.0
+                && (m.offset_px - offset).abs() <= 15.0
+        })
+        .max_by(|a, b| a.0.score.total_cmp(&b.0.score))
+        .map(|(c, _)| c)
+}
+
+#[test]
+fn a_band_the_floor_grout_runs_through_is_floor_and_one_that_hides_it_is_a_pipe() {
+    // A tiled floor; a dark band along the grid, 60 px wide, once painted
+    // with the grout crossing it (a lane stripe) and once lying over it.
+    let (angle, offset, width) = (0.0, -80.0, 60.0);
+    let mut lane = Canvas::floor(170.0);
+    lane.grout(40, 3, 120.0);
+    lane.band(
+        angle,
+        offset,
+        width,
+        -1e4,
+        1e4,
+        |_| 60.0,
+        |x, y| x % 40 < 3 || y % 40 < 3,
+    );
+    let mut pipe = Canvas::floor(170.0);
+    pipe.grout(40, 3, 120.0);
+    pipe.band(angle, offset, width, -1e4, 1e4, |_| 60.0, |_, _| false);
+    let mut det = RobustDetector::new(RobustParams::default());
+    det.detect(&lane.frame().view(), None);
+    let lane_c = candidate_at(&det, angle as f64, offset as f64).expect("the lane stripe is a candidate");
+    det.detect(&pipe.frame().view(), None);
+    let pipe_c = candidate_at(&det, angle as f64, offset as f64).expect("the band is a candidate");
+    assert!(lane_c.floor_checked && pipe_c.floor_checked);
+    assert!(
+        lane_c.through.abs() >= 0.45,
+        "grout through the lane: |through| {}",
+        lane_c.through
+    );
+    assert!(
+        pipe_c.through.abs() <= 0.2,
+        "grout hidden under the band: |through| {}",
+        pipe_c.through
+    );
+    assert!(lane_c.score < 0.5 * pipe_c.score, "{lane_c:?}\n{pipe_c:?}");
+}
+
+#[test]
+fn a_band_among_parallel_copies_repeats_and_a_lone_band_does_not() {
+    // Troughs 30 px wide every 70 px across the whole frame (ripples), and
+    // the middle one alone.
+    let (angle, width) = (20.0f32, 30.0);
+    let trough = |u: f32| 150.0 - 70.0 * (std::f32::consts::PI * u).sin();
+    let mut ripples = Canvas::floor(150.0);
+    for k in -6..=6 {
+        ripples.band(angle, k as f32 * 70.0, width, -1e4, 1e4, trough, |_, _| false);
+    }
+    let mut lone = Canvas::floor(150.0);
+    lone.band(angle, 0.0, width, -1e4, 1e4, trough, |_, _| false);
+    let mut det = RobustDetector::new(RobustParams::default());
+    det.detect(&ripples.frame().view(), None);
+    let rip = candidate_at(&det, angle as f64, 0.0).expect("the middle trough is a candidate");
+    let lone_det = {
+        let mut d = RobustDetector::new(RobustParams::default());
+        let out = d.detect(&lone.frame().view(), None);
+        let c = candidate_at(&d, angle as f64, 0.0).expect("the lone trough is a candidate");
+        (out, c)
+    };
+    assert!(rip.floor_checked, "{rip:?}");
+    assert!(rip.repeat >= 0.7, "repeat among ripples {}", rip.repeat);
+    assert!(lone_det.1.repeat <= 0.2, "repeat of a lone band {}", lone_det.1.repeat);
+    assert!(rip.confidence < lone_det.1.confidence, "{rip:?}\n{:?}", lone_det.1);
+    assert!(lone_det.0.found, "the lone shaded band is reported: {:?}", lone_det.0);
+}
+
+#[test]
+fn a_pipe_that_ends_in_view_is_judged_on_its_stretch_when_it_comes_from_the_near_field() {
+    // A shaded pipe entering across the left border and ending 20 px below
+    // the middle row (near field), and its mirror image entering across the
+    // left border and ending 20 px above it (far field): same length.
+    let (offset, width) = (100.0f32, 50.0);
+    let cy = (H as f32 - 1.0) / 2.0;
+    let mut near = Canvas::floor(90.0);
+    near.band(65.0, offset, width, -1e4, 1e4, cylinder(150.0, 50.0), |_, y| {
+        (y as f32) < cy + 20.0
+    });
+    let mut far = Canvas::floor(90.0);
+    far.band(-65.0, offset, width, -1e4, 1e4, cylinder(150.0, 50.0), |_, y| {
+        (y as f32) > cy - 20.0
+    });
+    let mut det = RobustDetector::new(RobustParams::default());
+    det.detect(&near.frame().view(), None);
+    let c = candidate_at(&det, 65.0, offset as f64).expect("the near pipe is a candidate");
+    assert!(c.ends_in_frame.is_some(), "near field: {c:?}");
+    det.detect(&far.frame().view(), None);
+    let c = candidate_at(&det, -65.0, offset as f64).expect("the far pipe is a candidate");
+    assert!(c.ends_in_frame.is_none(), "far field: {c:?}");
+}
+
+#[test]
+fn a_rope_narrower_than_the_smallest_pipe_is_not_reported() {
+    // min_width is 3 % of the width (19 px at 640): a 12 px rope and a
+    // 40 px pipe, both shaded, on the same floor.
+    for (width, want) in [(12.0f32, false), (40.0, true)] {
+        let mut c = Canvas::floor(100.0);
+        c.band(-10.0, 50.0, width, -1e4, 1e4, cylinder(170.0, 50.0), |_, _| false);
+        let mut det = RobustDetector::new(RobustParams::default());
+        let d = det.detect(&c.frame().view(), None);
+        assert_eq!(d.found, want, "width {width}: {d:?}");
+    }
+}
