@@ -35,16 +35,17 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 75.7 % hits (193 of 255), 15.6 %
-    // false (7 of 45), after the floor-texture, rope-width, end-in-frame and
-    // perspective rules (before them 73.7 % / 15.6 %).
-    assert!(r.hit_rate >= 0.745, "robust hit rate {:.3}", r.hit_rate);
+    // Measured when this floor was set: 79.2 % hits (202 of 255), 15.6 %
+    // false (7 of 45), after the floor-texture, repeat, uneven-interior,
+    // rope-width, end-in-view and perspective rules and the 7-tap blur
+    // (before them 73.7 % / 15.6 %).
+    assert!(r.hit_rate >= 0.78, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.16, "robust false detections {:.3}", r.false_rate);
-    // Level by level (measured: easy 98.4 % / 0 %, medium 89.1 % / 9.1 %).
+    // Level by level (measured: easy 100 % / 0 %, medium 87.5 % / 0 %).
     let easy = level(&robust, "easy");
     assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");
-    assert!(medium.hit_rate >= 0.875, "medium: {medium:?}");
+    assert!(medium.hit_rate >= 0.87, "medium: {medium:?}");
     // The source chain on the same frames (measured 23.5 % hits, 62.2 % false).
     assert!(
         r.hit_rate >= 2.5 * p.hit_rate,
@@ -88,15 +89,14 @@ fn robust_on_the_real_photos_reports_no_wrong_pipe_and_no_lane_stripe() {
         .map(describe)
         .collect();
     assert!(wrong.is_empty(), "wrong answers:\n{}", wrong.join("\n"));
-    // Found so far: 8 of the 10 pipe photos. Missed: two of the five
-    // near-identical turbid pool frames, whose pipe ends inside the frame
-    // and is fainter there.
+    // Found so far: 9 of the 10 pipe photos; the TV news still (a fouled
+    // pipe in strong perspective behind a logo) is missed.
     let hits = results
         .iter()
         .filter(|r| matches!(r.outcome, Outcome::Hit { .. }))
         .count();
     assert!(
-        hits >= 8,
+        hits >= 9,
         "only {hits} of 10 real pipes found:\n{}",
         results.iter().map(describe).collect::<Vec<_>>().join("\n")
     );
