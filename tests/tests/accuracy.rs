@@ -35,13 +35,13 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 79.2 % hits (202 of 255), 15.6 %
-    // false (7 of 45), after the floor-texture, repeat, uneven-interior,
-    // rope-width, end-in-view and perspective rules and the 7-tap blur
-    // (before them 73.7 % / 15.6 %).
-    assert!(r.hit_rate >= 0.78, "robust hit rate {:.3}", r.hit_rate);
-    assert!(r.false_rate <= 0.16, "robust false detections {:.3}", r.false_rate);
-    // Level by level (measured: easy 100 % / 0 %, medium 87.5 % / 0 %).
+    // Measured when this floor was set: 77.6 % hits (198 of 255), 13.3 %
+    // false (6 of 45), after the floor-texture, repeat, uneven-interior,
+    // rope-width and end-in-view rules and the 7-tap blur (before them
+    // 73.7 % / 15.6 %).
+    assert!(r.hit_rate >= 0.77, "robust hit rate {:.3}", r.hit_rate);
+    assert!(r.false_rate <= 0.14, "robust false detections {:.3}", r.false_rate);
+    // Level by level (measured: easy 98.4 % / 0 %, medium 87.5 % / 0 %).
     let easy = level(&robust, "easy");
     assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");

@@ -144,7 +144,7 @@ impl Default for RobustParams {
             min_width: 0.03,
             max_width: 0.3,
             max_taper_deg: 8.0,
-            max_width_ratio: 3.0,
+            max_width_ratio: 1.8,
             blur_size: 7,
             blur_sigma: 1.5,
             min_gradient: 16.0,
@@ -1598,7 +1598,7 @@ const WALK_STEP: f32 = 3.0;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
 /// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
-const REPEAT_STEP: f32 = 4.0;
+const REPEAT_STEP: f32 = 8.0;
 /// Step along the axis of [`Pass::floor_through`]'s profiles, half-resolution px.
 const THROUGH_STEP: f32 = 2.0;
 /// A walk's centre needs this fraction of the verified stretch's contrast.
