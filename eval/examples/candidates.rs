@@ -33,6 +33,23 @@ fn pair_w(c: &pipetrack_vision::robust::Candidate) -> f32 {
     (c.right.rho - c.left.rho).abs()
 }
 
+/// The chosen pass's best candidate's texture fields, for one line.
+fn winner(detector: &RobustDetector) -> String {
+    detector
+        .candidates(detector.chosen_pass())
+        .first()
+        .map_or(String::new(), |c| {
+            format!(
+                "win th{:.2} rep{:.2} sh{:.2} c{:.0} w{:.0}",
+                c.through,
+                c.repeat,
+                c.shading,
+                c.contrast,
+                pair_w(c)
+            )
+        })
+}
+
 /// One line per image: what became of the candidate nearest the truth.
 fn classify(detector: &mut RobustDetector, path: &Path) -> Option<String> {
     let frame = pipetrack_eval::images::load_frame(path).ok()?;
@@ -40,19 +57,7 @@ fn classify(detector: &mut RobustDetector, path: &Path) -> Option<String> {
     let det = detector.detect(&frame.view(), None);
     let group = row.rsplit(',').next().unwrap_or("").to_owned();
     let Some((ta, to)) = truth_pipe(&row) else {
-        let win = detector
-            .candidates(detector.chosen_pass())
-            .first()
-            .map_or(String::new(), |c| {
-                format!(
-                    "win th{:.2} rep{:.2} sh{:.2} c{:.0} w{:.0}",
-                    c.through,
-                    c.repeat,
-                    c.shading,
-                    c.contrast,
-                    pair_w(c)
-                )
-            });
+        let win = winner(detector);
         return Some(format!(
             "{group:18} no-pipe found={} conf {:.2} {win}",
             det.found, det.confidence
@@ -118,17 +123,7 @@ fn classify(detector: &mut RobustDetector, path: &Path) -> Option<String> {
         "{group:18} {what:48} found={} best {} {}",
         det.found,
         best.join(" "),
-        detector
-            .candidates(detector.chosen_pass())
-            .first()
-            .map_or(String::new(), |c| format!(
-                "win th{:.2} rep{:.2} sh{:.2} c{:.0} w{:.0}",
-                c.through,
-                c.repeat,
-                c.shading,
-                c.contrast,
-                pair_w(c)
-            ))
+        winner(detector)
     ))
 }
 

@@ -7,7 +7,7 @@
 //! 1. **Colour projection** ([`project`]): one half-resolution channel along
 //!    the colour direction that carries the most local contrast, normalised
 //!    to a fixed spread (undoes turbidity's loss of contrast).
-//! 2. **Gradients**: 5×5 Gaussian, then Sobel; edge points are the
+//! 2. **Gradients**: 7-tap Gaussian (σ 1.5), then Sobel; edge points are the
 //!    non-maximum-suppressed gradient ridges above a threshold that adapts
 //!    to the frame (a percentile of the ridge strengths, never below a noise
 //!    floor).
@@ -28,7 +28,9 @@
 //!    is a rope. A band through which the floor's own texture runs on (tile
 //!    grout across a painted lane, ripples through a shadow: interior and
 //!    flanks correlated along the axis) is part of the floor and loses most
-//!    of its score. A pipe that enters across the border and ends inside
+//!    of its score; so does a band with bands like it on both sides
+//!    (ripple troughs) and one whose interior varies across by more than
+//!    its step to the bed. A pipe that enters across the border and ends inside
 //!    the frame is judged on its own stretch when that stretch is long
 //!    enough ([`RobustParams::min_end_length`]).
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
@@ -234,6 +236,19 @@ impl Candidate {
             [px - 100.0 * ny, py + 100.0 * nx, px + 100.0 * ny, py - 100.0 * nx].map(|v| v as f64 * 2.0 + 0.5)
         };
         geometry::measure_from_edges(seg(&self.left), seg(&self.right), width, height)
+    }
+
+    /// The pair's axis in centred half-resolution coordinates: the unit
+    /// direction up along it (at the mean of the two edges' angles) and the
+    /// midpoint of the two edges' points nearest the centre.
+    fn axis(&self) -> ((f32, f32), (f32, f32)) {
+        let a = mean_angle(self.left.angle, self.right.angle).to_radians();
+        let (nl, nr) = (self.left.normal(), self.right.normal());
+        let mid = (
+            (nl.0 * self.left.rho + nr.0 * self.right.rho) / 2.0,
+            (nl.1 * self.left.rho + nr.1 * self.right.rho) / 2.0,
+        );
+        ((a.sin(), -a.cos()), mid)
     }
 }
 
@@ -987,14 +1002,9 @@ impl Pass {
         let img = &self.proj;
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let a = mean_angle(c.left.angle, c.right.angle).to_radians();
-        let (dx, dy) = (a.sin(), -a.cos());
+        let ((dx, dy), mid) = c.axis();
         let m = (-dy, dx);
         let (nl, nr) = (c.left.normal(), c.right.normal());
-        let mid = (
-            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
-            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
-        );
         let sample = |x: f32, y: f32| -> Option<f32> {
             let (xi, yi) = ((x + cx).round(), (y + cy).round());
             (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
@@ -1088,14 +1098,8 @@ impl Pass {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let a = mean_angle(c.left.angle, c.right.angle).to_radians();
-        let (dx, dy) = (a.sin(), -a.cos());
+        let ((dx, dy), mid) = c.axis();
         let m = (-dy, dx);
-        let (nl, nr) = (c.left.normal(), c.right.normal());
-        let mid = (
-            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
-            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
-        );
         let wd = pair_width(&c.left, &c.right).abs();
         if wd < 2.0 {
             return 0.0;
