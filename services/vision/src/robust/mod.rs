@@ -720,9 +720,6 @@ impl Pass {
             c.through = self.floor_through(c);
             c.repeat = self.repeats(c);
             c.floor_checked = true;
-            let ramp = |v: f32, (onset, full): (f32, f32), penalty: f32| {
-                1.0 - (1.0 - penalty) * ((v - onset) / (full - onset)).clamp(0.0, 1.0)
-            };
             let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
                 * ramp(c.repeat, params.repeat, params.repeat_penalty);
             c.score *= f;
@@ -784,10 +781,7 @@ impl Pass {
             (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
         );
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let sample = |x: f32, y: f32| -> Option<f32> {
-            let (xi, yi) = ((x + cx).round(), (y + cy).round());
-            (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
-        };
+        let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let raw_at = |x: f32, y: f32| -> Option<f32> {
             let (xi, yi) = ((x + cx).round(), (y + cy).round());
             if xi < 0.0 || yi < 0.0 {
@@ -976,8 +970,7 @@ impl Pass {
         let shaded = 0.5 + 0.5 * sat(c.shading, params.full_shading);
         // An interior that varies across by more than its step to the bed
         // is not one object (several ripples, a rope and its shadow).
-        let (onset, full) = params.uneven_shading;
-        let shaded = shaded * (1.0 - (1.0 - params.uneven_penalty) * sat(c.shading - onset, full - onset));
+        let shaded = shaded * ramp(c.shading, params.uneven_shading, params.uneven_penalty);
         c.score = c.good_fraction * c.contrast.max(0.0) * c.coverage.clamp(0.0, 1.0).sqrt() * shaded;
         c.confidence = sat(c.good_fraction, params.full_good_fraction)
             * sat(c.contrast, 3.0 * params.min_contrast).sqrt()
@@ -1005,10 +998,7 @@ impl Pass {
         let ((dx, dy), mid) = c.axis();
         let m = (-dy, dx);
         let (nl, nr) = (c.left.normal(), c.right.normal());
-        let sample = |x: f32, y: f32| -> Option<f32> {
-            let (xi, yi) = ((x + cx).round(), (y + cy).round());
-            (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
-        };
+        let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let mut inner = [0f32; MAX_STEPS];
         let mut outer_l = [0f32; MAX_STEPS];
@@ -1416,10 +1406,7 @@ impl Pass {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let sample = |x: f32, y: f32| -> Option<f32> {
-            let (xi, yi) = ((x + cx).round(), (y + cy).round());
-            (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| img.get(xi as usize, yi as usize) as f32)
-        };
+        let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let axis_angle = mean_angle(c.left.angle, c.right.angle).to_radians();
         // "Up along the axis", as in the verification.
         let (ux, uy) = (axis_angle.sin(), -axis_angle.cos());
@@ -1804,6 +1791,20 @@ fn pair_width(left: &LineHalf, right: &LineHalf) -> f32 {
     let pl = (l.0 * left.rho * nx + l.1 * left.rho * ny) / (l.0 * nx + l.1 * ny).max(1e-3);
     let pr = (r.0 * right.rho * nx + r.1 * right.rho * ny) / (r.0 * nx + r.1 * ny).max(1e-3);
     pr - pl
+}
+
+/// The value of `img` at the pixel nearest the centred position (x, y),
+/// (`cx`, `cy`) being the plane's centre; `None` outside the plane.
+fn sample_centred(img: &Plane, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> {
+    let (xi, yi) = ((x + cx).round(), (y + cy).round());
+    (xi >= 0.0 && yi >= 0.0 && xi < img.width() as f32 && yi < img.height() as f32)
+        .then(|| img.get(xi as usize, yi as usize) as f32)
+}
+
+/// A penalty factor: 1 up to `onset`, falling linearly to `penalty` at
+/// `full` and staying there.
+fn ramp(v: f32, (onset, full): (f32, f32), penalty: f32) -> f32 {
+    1.0 - (1.0 - penalty) * ((v - onset) / (full - onset)).clamp(0.0, 1.0)
 }
 
 /// |a − b| for line angles (degrees, modulo 180°), in 0..=90.
