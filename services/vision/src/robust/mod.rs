@@ -770,16 +770,8 @@ impl Pass {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let axis_angle = mean_angle(c.left.angle, c.right.angle);
-        let (dx, dy) = {
-            let a = axis_angle.to_radians();
-            (a.sin(), -a.cos())
-        };
+        let ((dx, dy), mid) = c.axis();
         let (nl, nr) = (c.left.normal(), c.right.normal());
-        let mid = (
-            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
-            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
-        );
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let raw_at = |x: f32, y: f32| -> Option<f32> {
@@ -1206,12 +1198,15 @@ impl Pass {
         // passes within half a width of where the walk started and turns
         // by at most `WALK_MAX_TURN_DEG` (a walk that wandered onto a patch
         // edge or across ripples does neither).
-        let continues = |a: &WalkedAxis| {
+        // How far a walk's tangent turns from the straight fit, degrees.
+        let turn = |a: &WalkedAxis| {
             let straight = mean_angle(fitted[0].angle, fitted[1].angle);
-            let walked = a.up.0.atan2(-a.up.1).to_degrees();
+            angle_gap_deg(a.up.0.atan2(-a.up.1).to_degrees(), straight)
+        };
+        let continues = |a: &WalkedAxis| {
             let (ex, ey) = (a.start.0 - a.point.0, a.start.1 - a.point.1);
             let miss = (ex * a.up.1 - ey * a.up.0).abs();
-            angle_gap_deg(walked, straight) <= WALK_MAX_TURN_DEG && miss <= 0.5 * a.width
+            turn(a) <= WALK_MAX_TURN_DEG && miss <= 0.5 * a.width
         };
         let walked = if bottom < -walk_band {
             // Verified above the middle row only: walk down to it.
@@ -1225,11 +1220,7 @@ impl Pass {
             // from the near (lower) part. Kept only when its tangent turns
             // away from the straight fit.
             self.walk_band(params, c, walk_band, 3.0 * walk_band, false)
-                .filter(|a| {
-                    let straight = mean_angle(fitted[0].angle, fitted[1].angle);
-                    let walked = a.up.0.atan2(-a.up.1).to_degrees();
-                    angle_gap_deg(walked, straight) > WALK_MIN_TURN_DEG
-                })
+                .filter(|a| turn(a) > WALK_MIN_TURN_DEG)
         } else {
             None
         };
@@ -1407,17 +1398,11 @@ impl Pass {
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
-        let axis_angle = mean_angle(c.left.angle, c.right.angle).to_radians();
         // "Up along the axis", as in the verification.
-        let (ux, uy) = (axis_angle.sin(), -axis_angle.cos());
+        let ((ux, uy), mid) = c.axis();
         if uy.abs() < 0.2 {
             return None;
         }
-        let (nl, nr) = (c.left.normal(), c.right.normal());
-        let mid = (
-            (nl.0 * c.left.rho + nr.0 * c.right.rho) / 2.0,
-            (nl.1 * c.left.rho + nr.1 * c.right.rho) / 2.0,
-        );
         let t0 = (start_y - mid.1) / uy;
         let start = (mid.0 + t0 * ux, mid.1 + t0 * uy);
         let mut centre = start;
