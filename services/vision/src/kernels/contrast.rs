@@ -60,12 +60,55 @@ fn round_nonneg_to_u8(x: f32) -> u8 {
 /// Applies a 256-entry table: `dst[p] = lut[src[p]]` for every pixel.
 ///
 /// `dst` is reset to the size of `src`.
+///
+/// With AVX-512 VBMI enabled at compile time (`-C target-cpu=native` on a
+/// Zen 4 or Ice Lake or later), 64 pixels at a time: the table sits in four
+/// 64-byte registers, two two-register byte permutes look each pixel up in
+/// its lower and upper half, and the pixel's top bit picks between them.
+/// Otherwise, and for the last pixels, a plain byte loop. Both give the
+/// same bytes (tested).
 pub fn apply_lut(src: &Plane, lut: &[u8; 256], dst: &mut Plane) {
     dst.reset(src.width(), src.height());
-    // A plain byte loop: each look-up is one load and one store, and the
-    // table stays in L1.
-    for (o, &i) in dst.data_mut().iter_mut().zip(src.data()) {
-        *o = lut[i as usize];
+    lookup_bytes(lut, src.data(), dst.data_mut());
+}
+
+/// `dst[p] = lut[src[p]]` over the common length of the two slices.
+#[inline]
+fn lookup_bytes(lut: &[u8; 256], src: &[u8], dst: &mut [u8]) {
+    let n = src.len().min(dst.len());
+    #[allow(unused_mut)]
+    let mut x = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx512vbmi", target_feature = "avx512bw"))]
+    {
+        use std::arch::x86_64::{
+            _mm512_loadu_si512, _mm512_mask_blend_epi8, _mm512_movepi8_mask, _mm512_permutex2var_epi8,
+            _mm512_storeu_si512,
+        };
+        // SAFETY: AVX-512 F/BW/VBMI are enabled at compile time (cfg
+        // above); the table loads read `lut[0..256]`, each pixel load reads
+        // `src[x..x + 64]` and each store writes `dst[x..x + 64]`, all in
+        // bounds (x + 64 ≤ n).
+        unsafe {
+            let t = lut.as_ptr().cast();
+            let (t0, t1, t2, t3) = (
+                _mm512_loadu_si512(t),
+                _mm512_loadu_si512(t.add(1)),
+                _mm512_loadu_si512(t.add(2)),
+                _mm512_loadu_si512(t.add(3)),
+            );
+            while x + 64 <= n {
+                let idx = _mm512_loadu_si512(src.as_ptr().add(x).cast());
+                // Bits 0–6 of each index pick one of 128 bytes of a pair.
+                let low = _mm512_permutex2var_epi8(t0, idx, t1);
+                let high = _mm512_permutex2var_epi8(t2, idx, t3);
+                let v = _mm512_mask_blend_epi8(_mm512_movepi8_mask(idx), low, high);
+                _mm512_storeu_si512(dst.as_mut_ptr().add(x).cast(), v);
+                x += 64;
+            }
+        }
+    }
+    for (o, &i) in dst[x..n].iter_mut().zip(&src[x..n]) {
+        *o = lut[usize::from(i)];
     }
 }
 
@@ -316,6 +359,24 @@ fn extend_reflect101(src: &Plane, ew: usize, eh: usize, ext: &mut Plane) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn apply_lut_matches_the_byte_loop_on_every_level_and_length() {
+        // A table with no structure (each entry a hash of its index) and a
+        // source holding every level, of lengths around the 64-pixel block.
+        let mut lut = [0u8; 256];
+        for (i, l) in lut.iter_mut().enumerate() {
+            *l = ((i as u32).wrapping_mul(2_654_435_761) >> 24) as u8;
+        }
+        for len in [0usize, 1, 63, 64, 65, 127, 128, 129, 256 * 3 + 17, 640 * 480] {
+            let data: Vec<u8> = (0..len).map(|i| (i * 7 + i / 256) as u8).collect();
+            let src = Plane::from_vec(len.max(1), 1, if len == 0 { vec![0] } else { data.clone() }).unwrap();
+            let mut dst = Plane::default();
+            apply_lut(&src, &lut, &mut dst);
+            let expect: Vec<u8> = src.data().iter().map(|&v| lut[v as usize]).collect();
+            assert_eq!(dst.data(), &expect[..], "length {len}");
+        }
+    }
 
     #[test]
     fn equalize_two_levels_maps_to_extremes() {
