@@ -94,8 +94,13 @@ fn track_fields(v: &serde_json::Value) -> Option<TrackFields> {
 
 /// The detection without its timings (which differ run to run).
 fn comparable(d: &Detection) -> Detection {
+    // NaN (the offset of a horizontal pipe) compares equal to NaN.
+    let canon = |x: f32| if x.is_nan() { f32::INFINITY } else { x };
     Detection {
         timings: Default::default(),
+        angle_deg: canon(d.angle_deg),
+        offset_px: canon(d.offset_px),
+        width_px: canon(d.width_px),
         ..*d
     }
 }

@@ -257,9 +257,18 @@ pub fn decode_image(m: &Message) -> Result<FrameBuf, String> {
 
 /// A recorded `pipetrack.Detection` (as [`crate::detection_json`] writes
 /// it) back as a [`Detection`]: every field, the timings included; a
-/// recording made before the hint was recorded reads as "no hint".
+/// recording made before the hint was recorded reads as "no hint". A
+/// measurement written as `null` (JSON has no NaN: the offset of a
+/// horizontal pipe, which never meets the middle row) reads back as NaN; a
+/// missing field is an error.
 pub fn detection_from_json(v: &Value) -> Result<Detection, String> {
-    let f = |k: &str| v[k].as_f64().map(|x| x as f32).ok_or_else(|| format!("no {k}"));
+    let f = |k: &str| match v.get(k) {
+        Some(Value::Null) => Ok(f32::NAN),
+        x => x
+            .and_then(Value::as_f64)
+            .map(|x| x as f32)
+            .ok_or_else(|| format!("no {k}")),
+    };
     let u = |k: &str| v[k].as_u64().ok_or_else(|| format!("no {k}"));
     let edges = v["edges"].as_array().ok_or("no edges")?;
     let mut segs = [Segment::default(); 2];
@@ -486,5 +495,16 @@ mod tests {
         d.timings.us[3] = 17.25;
         let back = detection_from_json(&serde_json::from_str(&detection_json(&d).to_string()).unwrap()).unwrap();
         assert_eq!(back, d);
+        // A horizontal pipe: no offset (NaN, written as null) comes back as NaN.
+        d.angle_deg = 90.0;
+        d.offset_px = f32::NAN;
+        let text = detection_json(&d).to_string();
+        assert!(text.contains("\"offset_px\":null"), "{text}");
+        let back = detection_from_json(&serde_json::from_str(&text).unwrap()).unwrap();
+        assert!(back.offset_px.is_nan() && back.angle_deg == 90.0, "{back:?}");
+        // A field left out is still an error.
+        let mut v: Value = serde_json::from_str(&text).unwrap();
+        v.as_object_mut().unwrap().remove("width_px");
+        assert_eq!(detection_from_json(&v).unwrap_err(), "no width_px");
     }
 }
