@@ -2,7 +2,8 @@
 //! differ only in what the rule looks at: the floor's texture running on
 //! through a band or hidden under it, a band alone or one of a periodic
 //! set, a pipe that ends in view from the near field or from the far field,
-//! a pipe and a rope.
+//! a pipe and a rope, a pipe with its cast shadow, and a pipe narrowing
+//! towards the top of the frame (perspective) or towards the bottom.
 //!
 //! The frames are drawn here (not by the synthetic generator) so that each
 //! test controls its scene exactly: a flat floor with a little seeded noise,
@@ -42,6 +43,18 @@ impl Canvas {
                 if x % period < width || y % period < width {
                     self.v[y * W + x] = value;
                 }
+            }
+        }
+    }
+
+    /// Adds a smooth mottle of about ±`amp` grey levels (three plane waves
+    /// at unrelated wavelengths of 23–61 px and directions).
+    fn mottle(&mut self, amp: f32) {
+        for y in 0..H {
+            for x in 0..W {
+                let (x, y) = (x as f32, y as f32);
+                let m = (x * 0.103 + y * 0.041).sin() + (x * -0.037 + y * 0.089).sin() + (x * 0.071 - y * 0.122).sin();
+                self.v[y as usize * W + x as usize] += amp / 3.0 * m;
             }
         }
     }
@@ -207,5 +220,79 @@ fn a_rope_narrower_than_the_smallest_pipe_is_not_reported() {
         let mut det = RobustDetector::new(RobustParams::default());
         let d = det.detect(&c.frame().view(), None);
         assert_eq!(d.found, want, "width {width}: {d:?}");
+    }
+}
+
+#[test]
+fn a_pipe_beside_its_cast_shadow_is_reported_without_the_shadow() {
+    // A dark pipe (50 px) on a bright floor with its shadow, a 25 px strip
+    // of darkened floor, along its right side: the band of both (75 px) is
+    // a candidate too, and the strip's level lies between the pipe's and
+    // the floor's.
+    // The floor is mottled (as sand is): on a flat floor the projection's
+    // gain would make the pipe and the shadow both black.
+    let (angle, width, shadow) = (10.0f32, 50.0f32, 25.0f32);
+    let mut c = Canvas::floor(170.0);
+    c.mottle(50.0);
+    c.band(
+        angle,
+        (width + shadow) / 2.0,
+        shadow,
+        -1e4,
+        1e4,
+        |_| 130.0,
+        |_, _| false,
+    );
+    c.band(angle, 0.0, width, -1e4, 1e4, cylinder(60.0, 20.0), |_, _| false);
+    let mut det = RobustDetector::new(RobustParams::default());
+    let d = det.detect(&c.frame().view(), None);
+    // The band of both: centred 12.5 px right of the pipe's axis.
+    let both_offset = (shadow / 2.0 / angle.to_radians().cos()) as f64;
+    let both = (0..det.passes())
+        .flat_map(|k| det.candidates(k).iter().copied())
+        .find(|b| {
+            b.measure(W, H)
+                .is_some_and(|m| (m.width_px - 75.0).abs() <= 8.0 && (m.offset_px - both_offset).abs() <= 8.0)
+        });
+    let both = both.unwrap_or_else(|| panic!("the pipe-and-shadow band is a candidate: {:#?}", det.candidates(0)));
+    assert!(both.stair > 0.15 && both.stair < 0.65, "strip level {}", both.stair);
+    assert!(d.found, "{d:?}");
+    assert!(
+        (d.width_px - width).abs() <= 8.0,
+        "reported width {} (pipe {width})",
+        d.width_px
+    );
+    assert!(d.offset_px.abs() <= 8.0, "reported offset {}", d.offset_px);
+}
+
+#[test]
+fn edges_may_spread_further_when_the_pipe_narrows_towards_the_top_as_perspective_makes_it() {
+    // A shaded pipe 66 px wide at the bottom row and 30 px at the top (a
+    // width ratio of about 2.5 inside the frame: more than
+    // `max_width_ratio`, less than `max_perspective_ratio`), and the same
+    // pipe upside down.
+    for (bottom, top, want) in [(66.0f32, 30.0f32, true), (30.0, 66.0, false)] {
+        let mut c = Canvas::floor(90.0);
+        let angle = 8.0f32;
+        for y in 0..H {
+            for x in 0..W {
+                let (across, along) = axis_coords(x, y, angle, 20.0);
+                // `along` grows down the image: the width at along = ±H/2.
+                let wd = top + (bottom - top) * (along / H as f32 + 0.5);
+                let u = across / wd + 0.5;
+                if (0.0..=1.0).contains(&u) {
+                    c.v[y * W + x] = cylinder(150.0, 50.0)(u);
+                }
+            }
+        }
+        let mut det = RobustDetector::new(RobustParams::default());
+        let d = det.detect(&c.frame().view(), None);
+        assert_eq!(d.found, want, "bottom {bottom} px, top {top} px: {d:?}");
+        if want {
+            assert!(
+                (d.angle_deg - angle).abs() <= 2.0 && (d.offset_px - 20.0).abs() <= 6.0,
+                "{d:?}"
+            );
+        }
     }
 }

@@ -32,7 +32,13 @@
 //!    (ripple troughs) and one whose interior varies across by more than
 //!    its step to the bed. A pipe that enters across the border and ends inside
 //!    the frame is judged on its own stretch when that stretch is long
-//!    enough ([`RobustParams::min_end_length`]).
+//!    enough ([`RobustParams::min_end_length`]). A band that contains a
+//!    narrower candidate sharing one of its edges, with the strip between at
+//!    a level between that candidate's interior and the bed, is a pipe with
+//!    its cast shadow and gives way to the narrower band ([`Candidate::stair`]).
+//!    The edges may spread more when the pair narrows towards the top of the
+//!    frame, as perspective makes a pipe on the floor
+//!    ([`RobustParams::max_perspective_ratio`]).
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
 //!    middle row, so a gently curved pipe is measured by its tangent there;
 //!    when the straight part of a bending pipe ends short of the middle row,
@@ -69,6 +75,10 @@ pub struct RobustParams {
     pub max_taper_deg: f32,
     /// Largest ratio of the pair's widest to narrowest width inside the frame.
     pub max_width_ratio: f32,
+    /// The same for a pair within 60° of the vertical that narrows towards
+    /// the top of the frame, as perspective makes a pipe on the floor seen
+    /// by a forward-down camera.
+    pub max_perspective_ratio: f32,
     /// Gaussian smoothing of the despeckled projection before the
     /// gradients: kernel size (an even size is taken as the next odd one,
     /// 3 to 15) and sigma (0: OpenCV's rule for the size).
@@ -129,6 +139,14 @@ pub struct RobustParams {
     pub repeat: (f32, f32),
     /// Factor on the score and confidence of a repeated band.
     pub repeat_penalty: f32,
+    /// A band containing a nested candidate that shares one of its edges,
+    /// with the strip between at this range of levels from the bed (0) to
+    /// the nested band's interior (1) ([`Candidate::stair`]), is a pipe
+    /// with its cast shadow taken as one: its score and confidence are
+    /// multiplied by `stair_penalty`.
+    pub stair: (f32, f32),
+    /// Factor on the score and confidence of such a band.
+    pub stair_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
@@ -147,6 +165,7 @@ impl Default for RobustParams {
             max_width: 0.3,
             max_taper_deg: 8.0,
             max_width_ratio: 1.8,
+            max_perspective_ratio: 3.0,
             blur_size: 7,
             blur_sigma: 1.5,
             min_gradient: 16.0,
@@ -167,6 +186,8 @@ impl Default for RobustParams {
             floor_penalty: 0.2,
             repeat: (0.4, 0.7),
             repeat_penalty: 0.3,
+            stair: (0.15, 0.65),
+            stair_penalty: 0.3,
             min_confidence: 0.45,
             refine_band: 0.3,
             walk_band: 0.06,
@@ -210,6 +231,13 @@ pub struct Candidate {
     /// pair, relative to the pair's own contrast (see [`Pass::repeats`]):
     /// near 1 on ripples and other periodic texture, near 0 for a pipe.
     pub repeat: f32,
+    /// Where the strip between this band's edge and the inner edge of a
+    /// nested candidate sharing its other edge lies between that
+    /// candidate's interior (1) and the bed beyond (0), see
+    /// [`Pass::strip_level`]; 0 without such a candidate. Between the two
+    /// (a staircase: a pipe and its cast shadow taken as one band) the band
+    /// is scored down in favour of the nested one.
+    pub stair: f32,
     /// Whether `through` and `repeat` were measured (only the best few are).
     pub floor_checked: bool,
     /// Rows (centred, half resolution, top first) of the longest stretch of
@@ -702,6 +730,61 @@ impl Pass {
                 }
             }
         }
+        // A pipe and its cast shadow side by side, darker (or brighter)
+        // than the bed in steps: the band of both contains the pipe's band,
+        // which shares one edge with it, the strip between is at a level
+        // between the pipe's and the bed's, and the edge between them is
+        // the stronger of the two on that side.
+        for i in 0..n {
+            let a = self.candidates[i];
+            if a.score <= 0.0 {
+                continue;
+            }
+            let wa = pair_width(&a.left, &a.right);
+            let same = |x: &LineHalf, y: &LineHalf| (x.angle - y.angle).abs() <= 1.0 && (x.rho - y.rho).abs() <= 1.5;
+            let mut stair = 0f32;
+            for b in &self.candidates[..n] {
+                if b.score <= 0.0 || b.sign != a.sign {
+                    continue;
+                }
+                let wb = pair_width(&b.left, &b.right);
+                if wb > (1.0 - STAIR_MIN_STRIP) * wa || wb < STAIR_MIN_INNER * wa {
+                    continue;
+                }
+                let right_strip = if same(&a.left, &b.left) {
+                    true
+                } else if same(&a.right, &b.right) {
+                    false
+                } else {
+                    continue;
+                };
+                // The pipe's own edge (an occluding contour) is sharper than
+                // the shadow's far edge (a penumbra): about as many votes or
+                // more. Shading across a lit pipe makes inner lines far
+                // weaker than its rims.
+                let (inner_edge, outer_edge, rising) = if right_strip {
+                    (&b.right, &a.right, a.sign < 0.0)
+                } else {
+                    (&b.left, &a.left, a.sign > 0.0)
+                };
+                if (self.line_votes(inner_edge, rising) as f32)
+                    < STAIR_MIN_VOTES * self.line_votes(outer_edge, rising) as f32
+                {
+                    continue;
+                }
+                if let Some(f) = self.strip_level(&a, b, right_strip) {
+                    if (params.stair.0..=params.stair.1).contains(&f) {
+                        stair = stair.max(f);
+                    }
+                }
+            }
+            let c = &mut self.candidates[i];
+            c.stair = stair;
+            if stair > 0.0 {
+                c.score *= params.stair_penalty;
+                c.confidence *= params.stair_penalty;
+            }
+        }
         // The floor's texture running on through a band (grout across a
         // lane stripe, ripples through a shadow) makes it part of the
         // floor. Measured only where it can change the outcome: until the
@@ -783,6 +866,9 @@ impl Pass {
         };
         let mut raw_ext = 0f32;
         let (mut wmin, mut wmax) = (f32::MAX, 0f32);
+        // Width at the lowest and the highest station with an edge in the
+        // frame (stations run up the image).
+        let (mut w_bottom, mut w_top) = (None::<f32>, 0f32);
         let mut valid = 0usize;
         let mut good = 0usize;
         let mut good_flags = 0u64;
@@ -809,6 +895,8 @@ impl Pass {
             if at(ul).is_some() || at(ur).is_some() {
                 wmin = wmin.min(width);
                 wmax = wmax.max(width);
+                w_bottom.get_or_insert(width);
+                w_top = width;
             }
             *station_width = width;
             let mut inner = [0f32; 7];
@@ -878,9 +966,20 @@ impl Pass {
         // Too little of the pair is inside the frame to judge (a corner).
         let spacing = 2.0 * reach / STATIONS as f32;
         // Edges that converge (the two sides of a rope seen at a slant) or
-        // spread far more than perspective makes a pipe's do, within the frame.
+        // spread far more than perspective makes a pipe's do, within the frame
+        // (`max_width_ratio`, or `max_perspective_ratio` the way round that
+        // perspective makes them).
         let (min_w, max_w) = width_range(params, w);
-        let taper_ok = wmin >= 0.7 * min_w && wmax <= 1.3 * max_w && wmax <= params.max_width_ratio * wmin;
+        // A forward-down camera sees a pipe on the floor narrow towards the
+        // top of the frame (farther away): more spread is allowed that way
+        // round, for a pair within 60° of the vertical.
+        let perspective = mean_angle(c.left.angle, c.right.angle).abs() <= 60.0 && w_bottom.is_some_and(|b| w_top < b);
+        let ratio = if perspective {
+            params.max_perspective_ratio
+        } else {
+            params.max_width_ratio
+        };
+        let taper_ok = wmin >= 0.7 * min_w && wmax <= 1.3 * max_w && wmax <= ratio * wmin;
         if !taper_ok || valid < 4 || (valid as f32) * spacing < params.min_visible_length * w.min(h) as f32 {
             c.confidence = 0.0;
             c.score = 0.0;
@@ -1162,6 +1261,73 @@ impl Pass {
             (None, None) => 0.0,
         };
         beside.max(0.0) / own
+    }
+
+    /// The level of the strip between `inner`'s edge and `outer`'s edge on
+    /// one side (the right one when `right_strip`), where the two share
+    /// their other edge: (S − E) / (I − E), with I the mean of `inner`'s
+    /// interior (20–80 % of its width), S the strip's (25–75 % of it) and E
+    /// the bed's beyond `outer`'s edge (3 px to 3 px + the strip's width),
+    /// each the mean over stations every [`THROUGH_STEP`] px along the axis
+    /// of the smoothed plane where all samples fall inside the frame; `None`
+    /// with fewer than 8 such stations or when I and E differ by under 2
+    /// grey levels in the pair's sense.
+    fn strip_level(&self, outer: &Candidate, inner: &Candidate, right_strip: bool) -> Option<f32> {
+        let img = &self.smooth;
+        let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let ((dx, dy), mid) = outer.axis();
+        let m = (-dy, dx);
+        let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
+        let reach = (w as f32).hypot(h as f32) / 2.0;
+        let (mut si, mut ss, mut se) = (0f32, 0f32, 0f32);
+        let mut n = 0usize;
+        let mut t = -reach;
+        while t <= reach {
+            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+            t += THROUGH_STEP;
+            let cross = |line: &LineHalf| {
+                let nv = line.normal();
+                (line.rho - (nv.0 * px + nv.1 * py)) / (nv.0 * m.0 + nv.1 * m.1)
+            };
+            let (il, ir) = (cross(&inner.left), cross(&inner.right));
+            // The strip runs from the inner band's edge to the outer's; `dir`
+            // points from the inner band out across the strip.
+            let (from, to, dir) = if right_strip {
+                (ir, cross(&outer.right), 1.0)
+            } else {
+                (il, cross(&outer.left), -1.0)
+            };
+            let strip = dir * (to - from);
+            if ir - il <= 2.0 || strip <= 1.0 {
+                continue;
+            }
+            let at = |u: f32| sample(px + u * m.0, py + u * m.1);
+            let mean = |a: f32, b: f32, k: usize| -> Option<f32> {
+                let mut sum = 0.0;
+                for i in 0..k {
+                    sum += at(a + (b - a) * i as f32 / (k - 1) as f32)?;
+                }
+                Some(sum / k as f32)
+            };
+            let (Some(i), Some(s), Some(e)) = (
+                mean(il + 0.2 * (ir - il), il + 0.8 * (ir - il), 5),
+                mean(from + dir * 0.25 * strip, from + dir * 0.75 * strip, 3),
+                mean(to + dir * 3.0, to + dir * (3.0 + strip), 3),
+            ) else {
+                continue;
+            };
+            si += i;
+            ss += s;
+            se += e;
+            n += 1;
+        }
+        if n < 8 {
+            return None;
+        }
+        let (i, s, e) = (si / n as f32, ss / n as f32, se / n as f32);
+        let span = outer.sign * (i - e);
+        (span >= 2.0).then(|| outer.sign * (s - e) / span)
     }
 
     /// Votes the accumulator holds for `line` with the given polarity
@@ -1577,6 +1743,13 @@ const FLOOR_CHECKED: usize = 3;
 const REPEAT_STEP: f32 = 8.0;
 /// Step along the axis of [`Pass::floor_through`]'s profiles, half-resolution px.
 const THROUGH_STEP: f32 = 2.0;
+/// A nested band must leave at least this fraction of the outer band's
+/// width as the strip, and be at least `STAIR_MIN_INNER` of it.
+const STAIR_MIN_STRIP: f32 = 0.12;
+const STAIR_MIN_INNER: f32 = 0.4;
+/// The nested band's inner edge needs this fraction of the votes of the
+/// outer band's edge it stands in for.
+const STAIR_MIN_VOTES: f32 = 0.8;
 /// A walk's centre needs this fraction of the verified stretch's contrast.
 const WALK_CONTRAST: f32 = 0.5;
 /// A walk started inside a verified stretch that crosses the middle row
