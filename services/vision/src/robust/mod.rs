@@ -1085,11 +1085,9 @@ impl Pass {
         const MAX_STEPS: usize = 512;
         let img = &self.proj;
         let (w, h) = (img.width(), img.height());
-        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let ((dx, dy), mid) = c.axis();
         let m = (-dy, dx);
         let (nl, nr) = (c.left.normal(), c.right.normal());
-        let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let mut inner = [0f32; MAX_STEPS];
         let mut outer_l = [0f32; MAX_STEPS];
@@ -1105,14 +1103,7 @@ impl Pass {
             if width <= 2.0 {
                 continue;
             }
-            let at = |u: f32| sample(px + u * m.0, py + u * m.1);
-            let mean = |from: f32, to: f32, k: usize| -> Option<f32> {
-                let mut sum = 0.0;
-                for i in 0..k {
-                    sum += at(from + (to - from) * i as f32 / (k - 1) as f32)?;
-                }
-                Some(sum / k as f32)
-            };
+            let mean = |from: f32, to: f32, k: usize| mean_across(img, (px, py), m, from, to, k);
             let far = 2.0 + 0.25 * width;
             let (Some(i), Some(l), Some(r)) = (
                 mean(ul + 0.2 * width, ul + 0.8 * width, 5),
@@ -1275,10 +1266,8 @@ impl Pass {
     fn strip_level(&self, outer: &Candidate, inner: &Candidate, right_strip: bool) -> Option<f32> {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
-        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let ((dx, dy), mid) = outer.axis();
         let m = (-dy, dx);
-        let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let (mut si, mut ss, mut se) = (0f32, 0f32, 0f32);
         let mut n = 0usize;
@@ -1302,14 +1291,7 @@ impl Pass {
             if ir - il <= 2.0 || strip <= 1.0 {
                 continue;
             }
-            let at = |u: f32| sample(px + u * m.0, py + u * m.1);
-            let mean = |a: f32, b: f32, k: usize| -> Option<f32> {
-                let mut sum = 0.0;
-                for i in 0..k {
-                    sum += at(a + (b - a) * i as f32 / (k - 1) as f32)?;
-                }
-                Some(sum / k as f32)
-            };
+            let mean = |a: f32, b: f32, k: usize| mean_across(img, (px, py), m, a, b, k);
             let (Some(i), Some(s), Some(e)) = (
                 mean(il + 0.2 * (ir - il), il + 0.8 * (ir - il), 5),
                 mean(from + dir * 0.25 * strip, from + dir * 0.75 * strip, 3),
@@ -1957,6 +1939,19 @@ fn sample_centred(img: &Plane, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> 
     let (xi, yi) = ((x + cx).round(), (y + cy).round());
     (xi >= 0.0 && yi >= 0.0 && xi < img.width() as f32 && yi < img.height() as f32)
         .then(|| img.get(xi as usize, yi as usize) as f32)
+}
+
+/// The mean of `img` at `k` ≥ 2 points evenly spaced from `from` to `to` px
+/// along the cross line `p + u·m` (centred coordinates, nearest pixel);
+/// `None` when one of them falls outside the plane.
+fn mean_across(img: &Plane, p: (f32, f32), m: (f32, f32), from: f32, to: f32, k: usize) -> Option<f32> {
+    let (cx, cy) = ((img.width() as f32 - 1.0) / 2.0, (img.height() as f32 - 1.0) / 2.0);
+    let mut sum = 0.0;
+    for i in 0..k {
+        let u = from + (to - from) * i as f32 / (k - 1) as f32;
+        sum += sample_centred(img, cx, cy, p.0 + u * m.0, p.1 + u * m.1)?;
+    }
+    Some(sum / k as f32)
 }
 
 /// A penalty factor: 1 up to `onset`, falling linearly to `penalty` at
