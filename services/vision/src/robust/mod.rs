@@ -234,7 +234,8 @@ pub struct Candidate {
     /// Where the strip between this band's edge and the inner edge of a
     /// nested candidate sharing its other edge lies between that
     /// candidate's interior (1) and the bed beyond (0), see
-    /// [`Pass::strip_level`]; 0 without such a candidate. Between the two
+    /// [`Pass::strip_level`]; 0 without such a candidate or outside
+    /// [`RobustParams::stair`]. Between the two
     /// (a staircase: a pipe and its cast shadow taken as one band) the band
     /// is scored down in favour of the nested one.
     pub stair: f32,
@@ -734,7 +735,7 @@ impl Pass {
         // than the bed in steps: the band of both contains the pipe's band,
         // which shares one edge with it, the strip between is at a level
         // between the pipe's and the bed's, and the edge between them is
-        // the stronger of the two on that side.
+        // about as strong as the outer one (`STAIR_MIN_VOTES`).
         for i in 0..n {
             let a = self.candidates[i];
             if a.score <= 0.0 {
