@@ -886,8 +886,10 @@ impl Pass {
             let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
             // Where the station's cross-line p + u·m meets each edge line n·x = ρ.
             let m = (-dy, dx);
-            let cross = |n: (f32, f32), rho: f32| -> f32 { (rho - (n.0 * px + n.1 * py)) / (n.0 * m.0 + n.1 * m.1) };
-            let (ul, ur) = (cross(nl, c.left.rho), cross(nr, c.right.rho));
+            let (ul, ur) = (
+                crossing(nl, c.left.rho, (px, py), m),
+                crossing(nr, c.right.rho, (px, py), m),
+            );
             let width = ur - ul;
             if width <= 1.0 {
                 continue;
@@ -1098,8 +1100,10 @@ impl Pass {
         while t <= reach && n < MAX_STEPS {
             let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
             t += THROUGH_STEP;
-            let cross = |nv: (f32, f32), rho: f32| (rho - (nv.0 * px + nv.1 * py)) / (nv.0 * m.0 + nv.1 * m.1);
-            let (ul, ur) = (cross(nl, c.left.rho), cross(nr, c.right.rho));
+            let (ul, ur) = (
+                crossing(nl, c.left.rho, (px, py), m),
+                crossing(nr, c.right.rho, (px, py), m),
+            );
             let width = ur - ul;
             if width <= 2.0 {
                 continue;
@@ -1270,24 +1274,26 @@ impl Pass {
         let ((dx, dy), mid) = outer.axis();
         let m = (-dy, dx);
         let reach = (w as f32).hypot(h as f32) / 2.0;
+        let (inner_l, inner_r) = (inner.left.normal(), inner.right.normal());
+        let outer_n = if right_strip {
+            (outer.right.normal(), outer.right.rho)
+        } else {
+            (outer.left.normal(), outer.left.rho)
+        };
         let (mut si, mut ss, mut se) = (0f32, 0f32, 0f32);
         let mut n = 0usize;
         let mut t = -reach;
         while t <= reach {
             let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
             t += THROUGH_STEP;
-            let cross = |line: &LineHalf| {
-                let nv = line.normal();
-                (line.rho - (nv.0 * px + nv.1 * py)) / (nv.0 * m.0 + nv.1 * m.1)
-            };
-            let (il, ir) = (cross(&inner.left), cross(&inner.right));
+            let (il, ir) = (
+                crossing(inner_l, inner.left.rho, (px, py), m),
+                crossing(inner_r, inner.right.rho, (px, py), m),
+            );
             // The strip runs from the inner band's edge to the outer's; `dir`
             // points from the inner band out across the strip.
-            let (from, to, dir) = if right_strip {
-                (ir, cross(&outer.right), 1.0)
-            } else {
-                (il, cross(&outer.left), -1.0)
-            };
+            let to = crossing(outer_n.0, outer_n.1, (px, py), m);
+            let (from, dir) = if right_strip { (ir, 1.0) } else { (il, -1.0) };
             let strip = dir * (to - from);
             if ir - il <= 2.0 || strip <= 1.0 {
                 continue;
@@ -1940,6 +1946,12 @@ fn sample_centred(img: &Plane, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> 
     let (xi, yi) = ((x + cx).round(), (y + cy).round());
     (xi >= 0.0 && yi >= 0.0 && xi < img.width() as f32 && yi < img.height() as f32)
         .then(|| img.get(xi as usize, yi as usize) as f32)
+}
+
+/// Where the cross line `p + u·m` meets the line of unit normal `n` and
+/// offset `rho` (n·x = ρ): the `u` of the crossing, px along `m`.
+fn crossing(n: (f32, f32), rho: f32, p: (f32, f32), m: (f32, f32)) -> f32 {
+    (rho - (n.0 * p.0 + n.1 * p.1)) / (n.0 * m.0 + n.1 * m.1)
 }
 
 /// The mean of `img` at `k` ≥ 2 points evenly spaced from `from` to `to` px
