@@ -4,6 +4,10 @@
 //! `pipetrack synth`) or `labels.csv` lies next to the image.
 //!
 //! `cargo run --release -p pipetrack-eval --example candidates -- IMAGE...`
+//! prints every candidate and each pass's tile grid;
+//! `-- --projections DIR IMAGE...` also writes each pass's half-resolution
+//! projection to DIR as `<stem>.pass<k>.png`; `-- --classify IMAGE...`
+//! prints one line per image: what became of the candidate nearest the truth.
 
 use std::path::Path;
 
@@ -139,6 +143,13 @@ fn main() {
         }
         return;
     }
+    // `--projections DIR`: also write each pass's half-resolution
+    // projection as DIR/<image stem>.pass<k>.png.
+    let mut dump = None;
+    if args.first().map(String::as_str) == Some("--projections") && args.len() > 1 {
+        dump = Some(std::path::PathBuf::from(args[1].clone()));
+        args.drain(..2);
+    }
     for arg in args.drain(..) {
         let path = Path::new(&arg);
         let frame = match pipetrack_eval::images::load_frame(path) {
@@ -163,10 +174,20 @@ fn main() {
             detector.chosen_pass()
         );
         for k in 0..detector.passes() {
+            if let Some(dir) = &dump {
+                let p = detector.projection(k);
+                let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("frame");
+                let out = dir.join(format!("{stem}.pass{k}.png"));
+                let img = image::GrayImage::from_raw(p.width() as u32, p.height() as u32, p.data().to_vec());
+                if let Some(Err(e)) = img.map(|i| i.save(&out)) {
+                    eprintln!("{}: {e}", out.display());
+                }
+            }
             println!(
-                "pass {k}: {} edge points, {} peaks",
+                "pass {k}: {} edge points, {} peaks, tile grid {:?}",
                 detector.edge_points(k).len(),
-                detector.peaks(k).len()
+                detector.peaks(k).len(),
+                detector.tile_grid(k)
             );
             for c in detector.candidates(k) {
                 let m = c.measure(frame.view().width(), frame.view().height());

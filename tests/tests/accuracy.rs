@@ -35,22 +35,23 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 81.2 % hits (207 of 255), 11.1 %
-    // false (5 of 45), after the pipe-and-shadow (stair) rule and the
-    // perspective allowance (before them 77.6 % / 13.3 %).
-    assert!(r.hit_rate >= 0.80, "robust hit rate {:.3}", r.hit_rate);
+    // Measured when this floor was set: 82.7 % hits (211 of 255), 11.1 %
+    // false (5 of 45), after the refit rounds towards a bending pipe's
+    // tangent (before them 81.2 % / 11.1 %; before the pipe-and-shadow
+    // rule and the perspective allowance 77.6 % / 13.3 %).
+    assert!(r.hit_rate >= 0.82, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.12, "robust false detections {:.3}", r.false_rate);
-    // Level by level (measured: easy 100 % / 0 %, medium 89.1 % / 0 %,
-    // hard 81.2 % / 9.1 %).
+    // Level by level (measured: easy 100 % / 0 %, medium 90.6 % / 0 %,
+    // hard 84.4 % / 9.1 %).
     let easy = level(&robust, "easy");
     assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");
     assert!(
-        medium.hit_rate >= 0.875 && medium.false_detections == 0,
+        medium.hit_rate >= 0.89 && medium.false_detections == 0,
         "medium: {medium:?}"
     );
     let hard = level(&robust, "hard");
-    assert!(hard.hit_rate >= 0.78, "hard: {hard:?}");
+    assert!(hard.hit_rate >= 0.82, "hard: {hard:?}");
     // The source chain on the same frames (measured 23.5 % hits, 62.2 % false).
     assert!(
         r.hit_rate >= 2.5 * p.hit_rate,

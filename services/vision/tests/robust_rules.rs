@@ -2,8 +2,9 @@
 //! differ only in what the rule looks at: the floor's texture running on
 //! through a band or hidden under it, a band alone or one of a periodic
 //! set, a pipe that ends in view from the near field or from the far field,
-//! a pipe and a rope, a pipe with its cast shadow, and a pipe narrowing
-//! towards the top of the frame (perspective) or towards the bottom.
+//! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
+//! towards the top of the frame (perspective) or towards the bottom, and a
+//! bending pipe measured by its tangent at the middle row.
 //!
 //! The frames are drawn here (not by the synthetic generator) so that each
 //! test controls its scene exactly: a flat floor with a little seeded noise,
@@ -295,4 +296,34 @@ fn edges_may_spread_further_when_the_pipe_narrows_towards_the_top_as_perspective
             );
         }
     }
+}
+
+#[test]
+fn a_bending_pipe_is_measured_by_its_tangent_at_the_middle_row_not_by_its_chord() {
+    // A shaded pipe whose centreline bends away from its tangent at the
+    // middle row (lateral offset k·s²/2 at a distance s along it), seen only
+    // above the row 60 px below the middle row (buried below): a straight
+    // line through the edges seen is their chord, which leans about
+    // k · 150 px ≈ 7° away from the tangent where the pipe crosses the
+    // middle row. The reported angle and offset are the tangent's.
+    let (angle, offset, width, k) = (20.0f32, -30.0f32, 50.0f32, 0.0008f32);
+    let mut c = Canvas::floor(90.0);
+    for y in 0..H {
+        for x in 0..W {
+            let (across, along) = axis_coords(x, y, angle, offset);
+            let u = (across - 0.5 * k * along * along) / width + 0.5;
+            if (0.0..=1.0).contains(&u) && along <= 60.0 {
+                c.v[y * W + x] = cylinder(160.0, 50.0)(u);
+            }
+        }
+    }
+    let mut det = RobustDetector::new(RobustParams::default());
+    let d = det.detect(&c.frame().view(), None);
+    assert!(d.found, "{d:?}");
+    assert!(
+        (d.angle_deg - angle).abs() <= 2.0 && (d.offset_px - offset).abs() <= 6.0,
+        "angle {} (tangent {angle}), offset {} (tangent {offset})",
+        d.angle_deg,
+        d.offset_px
+    );
 }

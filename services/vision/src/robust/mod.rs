@@ -189,7 +189,7 @@ impl Default for RobustParams {
             stair: (0.15, 0.65),
             stair_penalty: 0.3,
             min_confidence: 0.45,
-            refine_band: 0.3,
+            refine_band: 0.21,
             walk_band: 0.06,
         }
     }
@@ -395,6 +395,12 @@ impl RobustDetector {
     /// The accumulator peaks of pass `k` of the last frame, strongest first.
     pub fn peaks(&self, k: usize) -> &[Peak] {
         &self.passes[k].peaks
+    }
+
+    /// The tile grid pass `k` saw in the last frame: its lines' angle
+    /// modulo 90°, in −90..0 (for diagnostics).
+    pub fn tile_grid(&self, k: usize) -> Option<f32> {
+        self.passes[k].grid
     }
 
     /// The edge points of pass `k` of the last frame (half-resolution plane).
@@ -1466,13 +1472,29 @@ impl Pass {
 
     /// Total-least-squares fit of the edge points within 2 px of `line` whose
     /// gradient agrees with it, restricted to rows within `band` of the middle
-    /// row when enough such points exist.
+    /// row when at least 12 such points exist, in up to [`REFIT_ROUNDS`]
+    /// rounds: each gathers the points within 2 px of the previous round's
+    /// line (a round with fewer than 12 keeps the previous line). On a
+    /// bending pipe the accumulator's line is a chord, which meets the edge
+    /// far from the middle row; the rounds turn it towards the edge's
+    /// tangent there. With fewer than 12 points near the middle row, one fit
+    /// over the whole frame (at least 2 points).
     fn refit(&mut self, line: &LineHalf, rising: bool, band: f32, w: usize, h: usize) -> Option<LineHalf> {
-        let out = self.refit_within(line, rising, band, 2.0, 12, w, h);
-        if out.is_some() || band == f32::MAX {
-            return out;
+        let mut out = self.refit_within(line, rising, band, 2.0, 12, w, h);
+        if out.is_none() {
+            return if band == f32::MAX {
+                None
+            } else {
+                self.refit_within(line, rising, f32::MAX, 2.0, 2, w, h)
+            };
         }
-        self.refit_within(line, rising, f32::MAX, 2.0, 2, w, h)
+        for _ in 1..REFIT_ROUNDS {
+            match out.and_then(|l| self.refit_within(&l, rising, band, 2.0, 12, w, h)) {
+                Some(next) => out = Some(next),
+                None => break,
+            }
+        }
+        out
     }
 
     /// The fit of [`refit`](Self::refit) on the points within `tol` px of
@@ -1732,6 +1754,8 @@ const FLOOR_CHECKED: usize = 3;
 const REPEAT_STEP: f32 = 8.0;
 /// Step along the axis of [`Pass::floor_through`]'s profiles, half-resolution px.
 const THROUGH_STEP: f32 = 2.0;
+/// Rounds of [`Pass::refit`] (the first fit on the accumulator's line included).
+const REFIT_ROUNDS: usize = 4;
 /// A nested band must leave at least this fraction of the outer band's
 /// width as the strip, and be at least `STAIR_MIN_INNER` of it.
 const STAIR_MIN_STRIP: f32 = 0.12;
@@ -1796,13 +1820,14 @@ fn nms_row(mag: &[u16], gx: &[i16], gy: &[i16], w: usize, y: usize, thresh: u16,
 /// one.
 ///
 /// Rules: Sobel gradients of the plane (before despeckling, so thin grout
-/// lines count), every second pixel of every second row; those stronger than
-/// 3× the median magnitude vote their gradient angle (1° bins over 180°),
-/// one vote each (so a few strong stripe edges do not outweigh the many
-/// faint grout pixels). A grid is two perpendicular directions at once: the
-/// strongest 5°-window θ and the window at θ + 90° must each hold at least
-/// 10 % of the votes, the weaker at least 25 % of the stronger. A lone
-/// pipe, ripples or rocks give one direction or none. `gx`, `gy` are scratch.
+/// lines count), every second pixel of every second row, magnitude
+/// |gx| + |gy|; those of at least twice the median magnitude (and at least
+/// 16) vote their gradient angle (1° bins over 180°), one vote each (so a
+/// few strong stripe edges do not outweigh the many faint grout pixels). A
+/// grid is two perpendicular directions at once: the weaker of the
+/// strongest 5° window θ and the window at θ + 90° must hold at least
+/// 4.5 % of all votes and at least 30 % of the stronger. A lone pipe,
+/// ripples or rocks give one direction or none. `gx`, `gy` are scratch.
 fn tile_grid(proj: &Plane, gx: &mut edges::I16Plane, gy: &mut edges::I16Plane) -> Option<f32> {
     let (w, h) = (proj.width(), proj.height());
     edges::sobel3x3(proj, gx, gy, edges::SobelBorder::Replicate);
