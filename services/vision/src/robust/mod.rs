@@ -40,7 +40,8 @@
 //!    frame, as perspective makes a pipe on the floor
 //!    ([`RobustParams::max_perspective_ratio`]).
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
-//!    middle row, so a gently curved pipe is measured by its tangent there;
+//!    middle row, in rounds that each gather the points near the previous
+//!    round's line, so a gently curved pipe is measured by its tangent there;
 //!    when the straight part of a bending pipe ends short of the middle row,
 //!    both edges are followed along the bend to it (`Pass::walk`). The
 //!    convention's angle, offset and width are measured at full resolution.
