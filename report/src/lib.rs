@@ -29,8 +29,8 @@
 //!   end counts too.
 //! - Ground-truth figures (simulation only) count from the first frame in
 //!   Follow, like the simulator's; a detection is a hit within
-//!   [`HIT_ANGLE_DEG`](pipetrack_sim::run::HIT_ANGLE_DEG) and
-//!   [`HIT_OFFSET_PX`](pipetrack_sim::run::HIT_OFFSET_PX) of the truth on
+//!   [`HIT_ANGLE_DEG`] and
+//!   [`HIT_OFFSET_PX`] of the truth on
 //!   frames where the pipe crosses the middle row.
 
 use std::collections::BTreeMap;

@@ -220,22 +220,23 @@ pub struct Candidate {
     /// Whether both edges run along a tile grid seen in the frame.
     pub grid_aligned: bool,
     /// Correlation of the band's interior with the floor beside it along
-    /// the axis, in the unsmoothed projection (see [`Pass::floor_through`]):
+    /// the axis, in the unsmoothed projection (the rule is documented on the
+    /// private `Pass::floor_through`):
     /// near 1 when the floor's own texture (tile grout, ripples crossing
     /// it) runs on through the band, as through a painted lane stripe or a
     /// shadow; near 0 for a pipe, which hides the floor.
     pub through: f32,
     /// Length of the pipe's stretch when it ends inside the frame (judged
-    /// on that stretch alone, see [`Pass::verify`]), half-resolution px.
+    /// on that stretch alone, see the private `Pass::verify`), half-resolution px.
     pub ends_in_frame: Option<f32>,
     /// The weaker side's best band of the same width and sense beside the
-    /// pair, relative to the pair's own contrast (see [`Pass::repeats`]):
+    /// pair, relative to the pair's own contrast (see the private `Pass::repeats`):
     /// near 1 on ripples and other periodic texture, near 0 for a pipe.
     pub repeat: f32,
     /// Where the strip between this band's edge and the inner edge of a
     /// nested candidate sharing its other edge lies between that
     /// candidate's interior (1) and the bed beyond (0), see
-    /// [`Pass::strip_level`]; 0 without such a candidate or outside
+    /// the private `Pass::strip_level`; 0 without such a candidate or outside
     /// [`RobustParams::stair`]. Between the two
     /// (a staircase: a pipe and its cast shadow taken as one band) the band
     /// is scored down in favour of the nested one.
@@ -1475,7 +1476,8 @@ impl Pass {
     /// gradient agrees with it, restricted to rows within `band` of the middle
     /// row when at least 12 such points exist, in up to [`REFIT_ROUNDS`]
     /// rounds: each gathers the points within 2 px of the previous round's
-    /// line (a round with fewer than 12 keeps the previous line). On a
+    /// line (a round with fewer than 12 keeps the previous line; a round that
+    /// returns its own line ends them, as every later one would too). On a
     /// bending pipe the accumulator's line is a chord, which meets the edge
     /// far from the middle row; the rounds turn it towards the edge's
     /// tangent there. With fewer than 12 points near the middle row, one fit
@@ -1490,9 +1492,12 @@ impl Pass {
             };
         }
         for _ in 1..REFIT_ROUNDS {
-            match out.and_then(|l| self.refit_within(&l, rising, band, 2.0, 12, w, h)) {
-                Some(next) => out = Some(next),
-                None => break,
+            let Some(l) = out else { break };
+            match self.refit_within(&l, rising, band, 2.0, 12, w, h) {
+                // A round that returns its own line has converged: the next
+                // would gather the same points again.
+                Some(next) if next != l => out = Some(next),
+                _ => break,
             }
         }
         out
