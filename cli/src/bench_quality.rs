@@ -129,6 +129,7 @@ fn for_each_case(args: &FrameArgs, tmp: &Path, mut each: impl FnMut(Case) -> Res
                     } else {
                         "no pipe".into()
                     },
+                    shape: None,
                 });
             each(Case {
                 name: file_name,

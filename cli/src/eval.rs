@@ -186,6 +186,16 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
                 synthetic::summarize(results.iter().filter(|r| r.truth.group.starts_with(&prefix))),
             ));
         }
+        // Pipe frames by shape, where the truth gives it (pipe frames only,
+        // so their false-detection column is empty).
+        for shape in ["straight pipe", "gentle bend", "strong bend"] {
+            if results.iter().any(|r| r.truth.shape == Some(shape)) {
+                rows.push((
+                    shape.to_string(),
+                    synthetic::summarize(results.iter().filter(|r| r.truth.shape == Some(shape))),
+                ));
+            }
+        }
         for g in &groups {
             rows.push((
                 g.clone(),

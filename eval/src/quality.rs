@@ -217,6 +217,7 @@ pub fn quality_cases(n: usize, seed: u64) -> impl Iterator<Item = QualityCase> {
             truth: CaseTruth {
                 pipe: t.pipe_present.then_some((t.angle_deg, Some(t.offset_px))),
                 group: scene_group(&spec),
+                shape: None,
             },
         }
     })

@@ -16,6 +16,9 @@ pub struct CaseTruth {
     pub pipe: Option<(f64, Option<f64>)>,
     /// Group for the breakdown (difficulty level, scene kind, or file set).
     pub group: String,
+    /// The pipe's shape, where it is known and asked for ([`synthetic_cases`]
+    /// sets it on its pipe frames: [`bend_class`]); `None` otherwise.
+    pub shape: Option<&'static str>,
 }
 
 /// One evaluated frame.
@@ -126,9 +129,15 @@ pub fn synthetic_cases(n: usize, seed: u64) -> impl Iterator<Item = Case> {
         synth::render(&spec, &mut out);
         let t = &out.truth;
         let pipe = t.pipe_present.then_some((t.angle_deg, Some(t.offset_px)));
+        let shape = spec
+            .pipe
+            .as_ref()
+            .filter(|_| t.pipe_present)
+            .map(|p| bend_class(p.curvature, 480.0));
         let truth = CaseTruth {
             pipe,
             group: scene_group(&spec),
+            shape,
         };
         (format!("synth{i:04}"), out.frame.clone(), truth)
     })
@@ -156,6 +165,7 @@ pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<Case, CaseError>>, Str
                 } else {
                     "no pipe".into()
                 },
+                shape: None,
             };
             match crate::load_frame(&path) {
                 Ok(f) => Ok((l.file.clone(), f, truth)),
@@ -165,7 +175,61 @@ pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<Case, CaseError>>, Str
         .collect())
 }
 
+/// How much a pipe with curvature `k` (1/px) bends within a frame
+/// `height` px high, by its sagitta |k|·(height/2)²/2: how far its
+/// centreline has left its tangent at the middle row by the top and bottom
+/// rows. "straight pipe" for k = 0, "gentle bend" below 8 px, else "strong
+/// bend" (at 480 rows: |k| < 0.000278/px is gentle; the generator draws |k|
+/// up to 0.0005 on Medium, 0.0008 above).
+pub fn bend_class(k: f64, height: f64) -> &'static str {
+    let sagitta = k.abs() * (height / 2.0).powi(2) / 2.0;
+    if k == 0.0 {
+        "straight pipe"
+    } else if sagitta < 8.0 {
+        "gentle bend"
+    } else {
+        "strong bend"
+    }
+}
+
 /// "level/floor" of a synthetic scene, for the breakdowns.
 pub fn scene_group(spec: &pipetrack_capture::synth::SceneSpec) -> String {
     format!("{}/{}", spec.level.name(), spec.floor.kind().name())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bend_classes_follow_the_sagitta_at_the_frame_edge() {
+        assert_eq!(bend_class(0.0, 480.0), "straight pipe");
+        // 240² / 2 · k = 8 px at k = 8 / 28 800.
+        let k8 = 8.0 / 28_800.0;
+        assert_eq!(bend_class(0.99 * k8, 480.0), "gentle bend");
+        assert_eq!(bend_class(-0.99 * k8, 480.0), "gentle bend");
+        assert_eq!(bend_class(k8, 480.0), "strong bend");
+        assert_eq!(bend_class(-0.0008, 480.0), "strong bend");
+        // The same curvature bends less within a shorter frame.
+        assert_eq!(bend_class(0.0004, 240.0), "gentle bend");
+    }
+
+    #[test]
+    fn synthetic_pipe_frames_carry_their_shape_and_no_pipe_frames_none() {
+        let specs = pipetrack_capture::synth::standard_set(40, 1);
+        let mut shapes = std::collections::HashSet::new();
+        for ((_, _, truth), spec) in synthetic_cases(40, 1).zip(&specs) {
+            match (&truth.pipe, truth.shape) {
+                (Some(_), Some(s)) => {
+                    let k = spec.pipe.as_ref().expect("a pipe frame has a pipe").curvature;
+                    assert_eq!(s, bend_class(k, 480.0));
+                    shapes.insert(s);
+                }
+                (None, None) => {}
+                other => panic!("pipe and shape disagree: {other:?}"),
+            }
+        }
+        // 40 frames of the mix hold straight and curved pipes.
+        assert!(shapes.contains("straight pipe") && shapes.len() >= 2, "{shapes:?}");
+    }
 }
