@@ -52,6 +52,19 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     );
     let hard = level(&robust, "hard");
     assert!(hard.hit_rate >= 0.82, "hard: {hard:?}");
+    // By the pipe's shape (measured: straight 88.5 % of 157, gentle bend
+    // 97.2 % of 36, strong bend 59.7 % of 62): strong bends are the weak
+    // class, and a change that helps them must not cost straight pipes.
+    let shape = |name: &str| summarize(robust.iter().filter(|r| r.truth.shape == Some(name)));
+    let (straight, gentle, strong) = (shape("straight pipe"), shape("gentle bend"), shape("strong bend"));
+    assert_eq!(
+        straight.pipe_frames + gentle.pipe_frames + strong.pipe_frames,
+        255,
+        "every pipe frame has a shape"
+    );
+    assert!(straight.hit_rate >= 0.875, "straight: {straight:?}");
+    assert!(gentle.hit_rate >= 0.94, "gentle bends: {gentle:?}");
+    assert!(strong.hit_rate >= 0.58, "strong bends: {strong:?}");
     // The source chain on the same frames (measured 23.5 % hits, 62.2 % false).
     assert!(
         r.hit_rate >= 2.5 * p.hit_rate,
