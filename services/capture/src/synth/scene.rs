@@ -600,10 +600,11 @@ impl SceneSpec {
     ///   the middle row (so it always crosses it) at an offset uniform in
     ///   ±200 px (±150 on Easy), angle uniform in ±60°, width log-uniform in
     ///   25–140 px, taper 0–0.0012/px, curvature 0 on Easy and on half the
-    ///   frames of other levels, else |k| up to 0.0006 (Medium) or
-    ///   0.0012/px (Hard+); its colour is drawn from white, grey, black,
-    ///   yellow, orange, green, on Easy/Medium re-drawn until its luminance
-    ///   differs from the floor's by a factor ≥ 1.8 (≥ 1.3 on Medium).
+    ///   frames of other levels, else |k| up to 0.0005 (Medium) or
+    ///   0.0008/px (Hard+); its colour is drawn from white, grey, black,
+    ///   yellow, orange, green, re-drawn (up to 20 times) until its
+    ///   luminance differs from the floor's by a factor ≥ 1.8 on Easy, 1.3 on
+    ///   Medium, 1.15 on Hard, 1.25 on Extreme.
     /// - everything else as documented on [`Difficulty`]; the exact ranges are
     ///   in this function's source, one `match level` per parameter.
     pub fn random_with(
