@@ -188,7 +188,7 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
         }
         // Pipe frames by shape, where the truth gives it (pipe frames only,
         // so their false-detection column is empty).
-        for shape in ["straight pipe", "gentle bend", "strong bend"] {
+        for shape in synthetic::BEND_CLASSES {
             if results.iter().any(|r| r.truth.shape == Some(shape)) {
                 rows.push((
                     shape.to_string(),

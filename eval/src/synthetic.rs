@@ -133,7 +133,7 @@ pub fn synthetic_cases(n: usize, seed: u64) -> impl Iterator<Item = Case> {
             .pipe
             .as_ref()
             .filter(|_| t.pipe_present)
-            .map(|p| bend_class(p.curvature, 480.0));
+            .map(|p| bend_class(p.curvature, out.frame.meta.height as f64));
         let truth = CaseTruth {
             pipe,
             group: scene_group(&spec),
@@ -175,6 +175,9 @@ pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<Case, CaseError>>, Str
         .collect())
 }
 
+/// The pipe shapes [`bend_class`] returns, in the order the breakdowns list them.
+pub const BEND_CLASSES: [&str; 3] = ["straight pipe", "gentle bend", "strong bend"];
+
 /// How much a pipe with curvature `k` (1/px) bends within a frame
 /// `height` px high, by its sagitta |k|·(height/2)²/2: how far its
 /// centreline has left its tangent at the middle row by the top and bottom
@@ -182,13 +185,14 @@ pub fn labelled_cases(labels: &Path) -> Result<Vec<Result<Case, CaseError>>, Str
 /// bend" (at 480 rows: |k| < 0.000278/px is gentle; the generator draws |k|
 /// up to 0.0005 on Medium, 0.0008 above).
 pub fn bend_class(k: f64, height: f64) -> &'static str {
+    let [straight, gentle, strong] = BEND_CLASSES;
     let sagitta = k.abs() * (height / 2.0).powi(2) / 2.0;
     if k == 0.0 {
-        "straight pipe"
+        straight
     } else if sagitta < 8.0 {
-        "gentle bend"
+        gentle
     } else {
-        "strong bend"
+        strong
     }
 }
 

@@ -56,7 +56,7 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     // 97.2 % of 36, strong bend 59.7 % of 62): strong bends are the weak
     // class, and a change that helps them must not cost straight pipes.
     let shape = |name: &str| summarize(robust.iter().filter(|r| r.truth.shape == Some(name)));
-    let (straight, gentle, strong) = (shape("straight pipe"), shape("gentle bend"), shape("strong bend"));
+    let [straight, gentle, strong] = synthetic::BEND_CLASSES.map(shape);
     assert_eq!(
         straight.pipe_frames + gentle.pipe_frames + strong.pipe_frames,
         255,
