@@ -255,8 +255,11 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
                     }
                     _ => String::new(),
                 };
+                // The pipe's shape where the truth gives it, last so the
+                // columns before it stay where they were.
+                let shape = r.truth.shape.map_or(String::new(), |s| format!(" [{s}]"));
                 println!(
-                    "  {method:<7} {:<12} {:<22} {:<7} conf {:.2} {extra}",
+                    "  {method:<7} {:<12} {:<22} {:<7} conf {:.2} {extra}{shape}",
                     r.name,
                     r.truth.group,
                     r.outcome.name(),

@@ -35,11 +35,12 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 82.7 % hits (211 of 255), 11.1 %
-    // false (5 of 45), after the refit rounds towards a bending pipe's
-    // tangent (before them 81.2 % / 11.1 %; before the pipe-and-shadow
-    // rule and the perspective allowance 77.6 % / 13.3 %).
-    assert!(r.hit_rate >= 0.82, "robust hit rate {:.3}", r.hit_rate);
+    // Measured when this floor was set: 83.5 % hits (213 of 255), 11.1 %
+    // false (5 of 45), after the parabola fit of a bending pipe's edges
+    // (before it 82.7 % / 11.1 %; before the refit rounds 81.2 % / 11.1 %;
+    // before the pipe-and-shadow rule and the perspective allowance
+    // 77.6 % / 13.3 %).
+    assert!(r.hit_rate >= 0.83, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.12, "robust false detections {:.3}", r.false_rate);
     // Level by level (measured: easy 100 % / 0 %, medium 90.6 % / 0 %,
     // hard 84.4 % / 9.1 %).
@@ -53,7 +54,8 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let hard = level(&robust, "hard");
     assert!(hard.hit_rate >= 0.82, "hard: {hard:?}");
     // By the pipe's shape (measured: straight 88.5 % of 157, gentle bend
-    // 97.2 % of 36, strong bend 59.7 % of 62): strong bends are the weak
+    // 97.2 % of 36, strong bend 62.9 % of 62, 59.7 % before the parabola
+    // fit; each floor one frame below): strong bends are the weak
     // class, and a change that helps them must not cost straight pipes.
     let shape = |name: &str| summarize(robust.iter().filter(|r| r.truth.shape == Some(name)));
     let [straight, gentle, strong] = synthetic::BEND_CLASSES.map(shape);
@@ -64,7 +66,7 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     );
     assert!(straight.hit_rate >= 0.875, "straight: {straight:?}");
     assert!(gentle.hit_rate >= 0.94, "gentle bends: {gentle:?}");
-    assert!(strong.hit_rate >= 0.58, "strong bends: {strong:?}");
+    assert!(strong.hit_rate >= 0.61, "strong bends: {strong:?}");
     // The source chain on the same frames (measured 23.5 % hits, 62.2 % false).
     assert!(
         r.hit_rate >= 2.5 * p.hit_rate,

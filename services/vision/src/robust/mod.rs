@@ -41,15 +41,19 @@
 //!    ([`RobustParams::max_perspective_ratio`]).
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
 //!    middle row, in rounds that each gather the points near the previous
-//!    round's line, so a gently curved pipe is measured by its tangent there;
-//!    when the straight part of a bending pipe ends short of the middle row,
-//!    both edges are followed along the bend to it (`Pass::walk`). The
-//!    convention's angle, offset and width are measured at full resolution.
+//!    round's line; then both edges are fitted as parabolas sharing one bend
+//!    (the private `bend` module), grown along the edges from those lines, and the pipe is
+//!    measured by their tangents where they cross the middle row. When the
+//!    edges' points do not reach past the middle row (the straight part of a
+//!    bending pipe ends short of it), both edges are followed along the band
+//!    to it instead (`Pass::walk_band`). The convention's angle, offset and
+//!    width are measured at full resolution.
 //!
 //! A search hint from the tracker (expected angle and offset with windows)
 //! makes the candidates inside the window win when they verify; otherwise the
 //! whole frame is searched.
 
+mod bend;
 pub mod lines;
 pub mod project;
 mod worker;
@@ -157,6 +161,11 @@ pub struct RobustParams {
     /// farther than this from the middle row, and its tangent is fitted
     /// within it, as a fraction of the frame height (each side).
     pub walk_band: f32,
+    /// Measure the pipe by both edges fitted as parabolas sharing one bend,
+    /// at their tangents where they cross the middle row (the refined
+    /// straight edges seed the fit); off, the refined straight edges are
+    /// measured as they are.
+    pub fit_bends: bool,
 }
 
 impl Default for RobustParams {
@@ -192,6 +201,7 @@ impl Default for RobustParams {
             min_confidence: 0.45,
             refine_band: 0.21,
             walk_band: 0.06,
+            fit_bends: true,
         }
     }
 }
@@ -339,6 +349,8 @@ struct Pass {
     refined: Vec<(LineHalf, bool, LineHalf)>,
     /// Edge points near a line being refined (centred coordinates).
     near: Vec<(f32, f32)>,
+    /// Edge points near a pair being fitted as a bend (`bend::fit_bend`).
+    corridor: Vec<[f64; 5]>,
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
@@ -1388,6 +1400,25 @@ impl Pass {
             None
         };
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        // Both edges fitted as parabolas (`bend`) give the tangent at the
+        // middle row where their points reach past it; the walk is the
+        // fallback where they do not.
+        let bent = if params.fit_bends {
+            bend::fit_bend(
+                &self.points,
+                (cx, cy),
+                &fitted[0],
+                &fitted[1],
+                c.sign,
+                &mut self.corridor,
+            )
+        } else {
+            None
+        };
+        let walked = if bent.is_some() { None } else { walked };
+        if let Some(lines) = bent {
+            fitted = lines;
+        }
         for (k, line) in fitted.iter().enumerate() {
             let rising = (c.sign > 0.0) == (k == 0);
             let seg = match walked {
@@ -1403,6 +1434,14 @@ impl Pass {
                     let (ex, ey) = (px + cx - dy * side, py + cy + dx * side);
                     let reach = 2.0 * walk_band / dy.abs().max(0.2);
                     [ex - reach * dx, ey - reach * dy, ex + reach * dx, ey + reach * dy]
+                }
+                None if bent.is_some() => {
+                    // The tangent at the edge's middle-row crossing.
+                    let a = line.angle.to_radians();
+                    let (dx, dy) = (a.sin(), -a.cos());
+                    let (px, py) = (line.rho / a.cos() + cx, cy);
+                    let reach = 2.0 * walk_band / dy.abs().max(0.2);
+                    [px + reach * dx, py + reach * dy, px - reach * dx, py - reach * dy]
                 }
                 None => self.support_extent(line, rising, w, h),
             };

@@ -1,0 +1,431 @@
+//! The tangent of a bending pipe at the middle row, from both edges fitted
+//! as parabolas.
+//!
+//! A pipe that bends within the frame has edges that are curves, and the
+//! convention measures it by its tangent and position where it crosses the
+//! middle row. A straight line fitted to a curved edge (the accumulator's
+//! peak, or a fit to the points near it) is a chord or a tangent somewhere
+//! else along the bend, and its angle is off by the bend between there and
+//! the middle row: up to 10° on the generator's strongest bends.
+//!
+//! [`fit_bend`] fits both edges at once in the frame of the pair's axis:
+//! with `s` the distance up along the axis and `n` the distance across it
+//! (to the right), edge `k` is `n = a_k + b_k·s + c·s²`. The two edges share
+//! the bend `c` (the edges of a band bend together) and keep their own
+//! slope `b_k` (perspective tapers a pipe). The fit runs in rounds; each
+//! gathers the edge points within a tolerance of the previous round's
+//! curves whose gradient agrees with the edge's sense and with the curve's
+//! local normal, so that the fit grows along the edges from where the
+//! straight lines touch them.
+
+use super::lines::EdgePoint;
+use super::LineHalf;
+
+/// Tolerance (px, half resolution) of the growing rounds: the first gathers
+/// around the straight lines, each later one around the curves before it,
+/// until a round gathers the same points as the one before or
+/// [`GROW_ROUNDS`] have run.
+const GROW_TOL: f64 = 3.0;
+const GROW_ROUNDS: usize = 8;
+/// Tolerances of the rounds that then tighten the fit.
+const TIGHT_TOL: [f64; 2] = [2.5, 2.0];
+/// A point's gradient must lie within this angle of the curve's normal, degrees.
+const NORMAL_TOL_DEG: f32 = 20.0;
+/// Fewest points on each edge for a round's fit.
+const MIN_POINTS: usize = 12;
+/// Largest bend accepted, 1/px at half resolution (the curvature 2c): well
+/// beyond the strongest bend that still looks like one pipe across a frame.
+const MAX_CURVATURE: f64 = 0.004;
+/// Least bend that counts: the parabolas must leave their tangents by this
+/// much over half the length their points span (px, half resolution); a
+/// slighter bend is measurement noise on a straight pipe.
+const MIN_BEND_PX: f64 = 1.0;
+/// The corridor around each straight line that the rounds draw their points
+/// from: `CORRIDOR_PX + CORRIDOR_BEND·s²/2` either side at `s` from the
+/// middle (px, half resolution), room for a bend of curvature
+/// `CORRIDOR_BEND` (1/px) that the line touches there. The generator's
+/// strongest bends are 0.0016/px at half resolution.
+const CORRIDOR_PX: f64 = 8.0;
+const CORRIDOR_BEND: f64 = 0.002;
+/// Scale of `s` inside the fit (keeps the normal equations well conditioned).
+const S_SCALE: f64 = 100.0;
+
+/// Both edges of a pair refitted as parabolas (see the module doc), given as
+/// their tangent lines where each crosses the middle row.
+///
+/// Parameters: `points`, the edge points of the half-resolution plane (in
+/// its pixel coordinates); `(cx, cy)`, the plane's centre; `left` and `right`,
+/// the pair's straight edge lines (centred coordinates), left first; `sign`,
+/// +1 when the pipe is brighter than the bed (its left edge rises);
+/// `corridor`, scratch space reused between frames (the points near either
+/// line, see [`CORRIDOR_PX`], which all rounds draw from).
+///
+/// Rounds: up to [`GROW_ROUNDS`] at [`GROW_TOL`], each gathering the points
+/// near the curves of the round before (the straight lines at first) and
+/// refitting; they stop early once a round gathers as many points on each
+/// edge as the one before. Then one round at each of [`TIGHT_TOL`].
+///
+/// Result: the two tangent lines, left first, each through its edge's
+/// middle-row crossing, with the angle taken within 90° of the input line's
+/// (so `rho` keeps its side). `None` when:
+/// - a round gathers fewer than [`MIN_POINTS`] points on either edge, or the
+///   fit is singular;
+/// - the fitted bend exceeds [`MAX_CURVATURE`], or is below [`MIN_BEND_PX`]
+///   (a straight pipe: its refined straight lines are the better measure);
+/// - the axis runs within about 12° of the horizontal (the middle row is no
+///   place to measure it);
+/// - either edge's points do not reach past its middle-row crossing on both
+///   sides (the tangent there would be extrapolated).
+pub(super) fn fit_bend(
+    points: &[EdgePoint],
+    (cx, cy): (f32, f32),
+    left: &LineHalf,
+    right: &LineHalf,
+    sign: f32,
+    corridor: &mut Vec<[f64; 5]>,
+) -> Option<[LineHalf; 2]> {
+    // The axis frame: up along the mean direction, across to its right, from
+    // the midpoint of the two lines' feet.
+    let mean = super::mean_angle(left.angle, right.angle).to_radians() as f64;
+    let u = (mean.sin(), -mean.cos());
+    let m = (mean.cos(), mean.sin());
+    if u.1.abs() < 0.2 {
+        return None;
+    }
+    let lines = [left, right];
+    let foot = |l: &LineHalf| {
+        let (nx, ny) = l.normal();
+        (nx as f64 * l.rho as f64, ny as f64 * l.rho as f64)
+    };
+    let (fl, fr) = (foot(left), foot(right));
+    let o = (0.5 * (fl.0 + fr.0), 0.5 * (fl.1 + fr.1));
+    // Each straight line as n = a + b·s in that frame.
+    let mut model = [[0f64; 3]; 2]; // per edge: a, b, c
+    for (k, l) in lines.iter().enumerate() {
+        let (nx, ny) = l.normal();
+        let nrm = (nx as f64, ny as f64);
+        let m_dot = m.0 * nrm.0 + m.1 * nrm.1;
+        if m_dot.abs() < 0.3 {
+            return None;
+        }
+        let a = (l.rho as f64 - (o.0 * nrm.0 + o.1 * nrm.1)) / m_dot;
+        let dir = (nrm.1, -nrm.0); // along the line
+        let (du, dm) = (dir.0 * u.0 + dir.1 * u.1, dir.0 * m.0 + dir.1 * m.1);
+        if du.abs() < 1e-6 {
+            return None;
+        }
+        model[k] = [a, dm / du, 0.0];
+    }
+    let cos_tol = (NORMAL_TOL_DEG as f64).to_radians().cos();
+    // Rising (gradient along +m) on the left when the pipe is brighter.
+    let rising = [sign > 0.0, sign <= 0.0];
+    // The edge points in a corridor around the two lines, once, in the axis
+    // frame: (s, n, unit gradient along m and along u, edge index).
+    corridor.clear();
+    for p in points {
+        let (x, y) = (p.x as f64 - cx as f64 - o.0, p.y as f64 - cy as f64 - o.1);
+        let s = x * u.0 + y * u.1;
+        let n = x * m.0 + y * m.1;
+        let reach = CORRIDOR_PX + 0.5 * CORRIDOR_BEND * s * s;
+        // The sense of its gradient across the axis says which edge a
+        // point can belong to.
+        let (gx, gy) = (p.gx as f64, p.gy as f64);
+        let g_m = gx * m.0 + gy * m.1;
+        let k = usize::from((g_m > 0.0) != rising[0]);
+        let [a, b, _] = model[k];
+        if (n - (a + b * s)).abs() <= reach {
+            let g = gx.hypot(gy).max(1e-9);
+            corridor.push([s, n, g_m / g, (gx * u.0 + gy * u.1) / g, k as f64]);
+        }
+    }
+    let mut span = [[f64::MAX, f64::MIN]; 2];
+    let mut last_count = [0usize; 2];
+    let mut round = 0;
+    while round < GROW_ROUNDS + TIGHT_TOL.len() {
+        let tol = if round < GROW_ROUNDS {
+            GROW_TOL
+        } else {
+            TIGHT_TOL[round - GROW_ROUNDS]
+        };
+        // Sums per edge for the normal equations of n = a_k + b_k s + c s²
+        // (s scaled by S_SCALE): count, Σs, Σs², Σs³, Σs⁴, Σn, Σns, Σns².
+        let mut sums = [[0f64; 8]; 2];
+        let mut count = [0usize; 2];
+        span = [[f64::MAX, f64::MIN]; 2];
+        for &[s, n, g_m, g_u, side] in corridor.iter() {
+            let k = side as usize;
+            let [a, b, c] = model[k];
+            if (n - (a + b * s + c * s * s)).abs() > tol {
+                continue;
+            }
+            // The gradient within NORMAL_TOL_DEG of the curve's normal
+            // towards +n at s, m − f'(s)·u (unnormalised: compared squared).
+            let slope = b + 2.0 * c * s;
+            let along = if rising[k] {
+                g_m - slope * g_u
+            } else {
+                slope * g_u - g_m
+            };
+            if along <= 0.0 || along * along < cos_tol * cos_tol * (1.0 + slope * slope) {
+                continue;
+            }
+            let ss = s / S_SCALE;
+            let s2 = ss * ss;
+            let e = &mut sums[k];
+            e[0] += 1.0;
+            e[1] += ss;
+            e[2] += s2;
+            e[3] += s2 * ss;
+            e[4] += s2 * s2;
+            e[5] += n;
+            e[6] += n * ss;
+            e[7] += n * s2;
+            count[k] += 1;
+            span[k] = [span[k][0].min(s), span[k][1].max(s)];
+        }
+        if count.iter().any(|&c| c < MIN_POINTS) {
+            return None;
+        }
+        // Parameters [a0, a1, b0, b1, c].
+        let [l, r] = sums;
+        let ata = [
+            [l[0], 0.0, l[1], 0.0, l[2]],
+            [0.0, r[0], 0.0, r[1], r[2]],
+            [l[1], 0.0, l[2], 0.0, l[3]],
+            [0.0, r[1], 0.0, r[2], r[3]],
+            [l[2], r[2], l[3], r[3], l[4] + r[4]],
+        ];
+        let atb = [l[5], r[5], l[6], r[6], l[7] + r[7]];
+        let th = solve(ata, atb)?;
+        let c = th[4] / (S_SCALE * S_SCALE);
+        model = [[th[0], th[2] / S_SCALE, c], [th[1], th[3] / S_SCALE, c]];
+        // Grown as far as it goes: on to the tightening rounds.
+        round = if round < GROW_ROUNDS && count == last_count {
+            GROW_ROUNDS
+        } else {
+            round + 1
+        };
+        last_count = count;
+    }
+    if (2.0 * model[0][2]).abs() > MAX_CURVATURE {
+        return None;
+    }
+    // A bend too slight to tell from the straight lines: they stand.
+    let half = 0.25 * ((span[0][1] - span[0][0]) + (span[1][1] - span[1][0]));
+    if model[0][2].abs() * half * half < MIN_BEND_PX {
+        return None;
+    }
+    let mut out = [LineHalf::default(); 2];
+    for k in 0..2 {
+        let [a, b, c] = model[k];
+        // The point of the edge on the middle row (centred y = 0): solve
+        // o.y + s·u.y + (a + b s + c s²)·m.y = 0 by Newton's method.
+        let y_at = |s: f64| o.1 + s * u.1 + (a + b * s + c * s * s) * m.1;
+        let dy_at = |s: f64| u.1 + (b + 2.0 * c * s) * m.1;
+        let mut s = 0.0;
+        for _ in 0..8 {
+            let d = dy_at(s);
+            if d.abs() < 0.2 {
+                return None;
+            }
+            s -= y_at(s) / d;
+        }
+        if y_at(s).abs() > 0.05 || s <= span[k][0] || s >= span[k][1] {
+            return None;
+        }
+        let n = a + b * s + c * s * s;
+        let p = (o.0 + s * u.0 + n * m.0, o.1 + s * u.1 + n * m.1);
+        let slope = b + 2.0 * c * s;
+        let d = (u.0 + slope * m.0, u.1 + slope * m.1);
+        // Angle of the up direction d = (sin a, −cos a), kept within 90° of
+        // the straight line's so the normal keeps its side.
+        let mut angle = d.0.atan2(-d.1).to_degrees();
+        let was = lines[k].angle as f64;
+        while angle - was > 90.0 {
+            angle -= 180.0;
+        }
+        while angle - was < -90.0 {
+            angle += 180.0;
+        }
+        let r = angle.to_radians();
+        out[k] = LineHalf {
+            angle: angle as f32,
+            rho: (p.0 * r.cos() + p.1 * r.sin()) as f32,
+        };
+    }
+    Some(out)
+}
+
+/// Solves `a·x = b` by Gaussian elimination with partial pivoting; `None`
+/// when a pivot is below 1e-9 of the largest entry (singular).
+fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    let scale = a.iter().flatten().fold(0f64, |s, v| s.max(v.abs()));
+    if scale == 0.0 {
+        return None;
+    }
+    for col in 0..N {
+        let piv = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() < 1e-9 * scale {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let (top, rest) = a.split_at_mut(col + 1);
+        let pivot_row = &top[col];
+        for (k, row) in rest.iter_mut().enumerate() {
+            let f = row[col] / pivot_row[col];
+            for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                *x -= f * p;
+            }
+            b[col + 1 + k] -= f * b[col];
+        }
+    }
+    let mut x = [0f64; N];
+    for row in (0..N).rev() {
+        let mut v = b[row];
+        for j in row + 1..N {
+            v -= a[row][j] * x[j];
+        }
+        x[row] = v / a[row][row];
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Plane size of the tests (half resolution of 640×480) and its centre.
+    const C: (f32, f32) = (159.5, 119.5);
+
+    /// An edge's middle-row point (centred) and tangent angle, degrees.
+    type EdgeTruth = ((f64, f64), f64);
+
+    /// Edge points of a band on the quadratic centreline
+    /// `anchor + s·t + (k s²/2)·n` (t up at `angle_deg`, n to its right),
+    /// `width` across, over `s` in `range` every 0.5 px; bright on a dark bed
+    /// (left edge rising). Returns the points (plane coordinates) and each
+    /// edge's true middle-row point and tangent angle.
+    fn band(angle_deg: f64, offset: f64, k: f64, width: f64, range: (f64, f64)) -> (Vec<EdgePoint>, [EdgeTruth; 2]) {
+        let a = angle_deg.to_radians();
+        let (t, n) = ((a.sin(), -a.cos()), (a.cos(), a.sin()));
+        let edge = |s: f64, side: f64| {
+            let l = k * s * s / 2.0 + side * width / 2.0;
+            (offset + s * t.0 + l * n.0, s * t.1 + l * n.1)
+        };
+        let tangent = |s: f64| (t.0 + k * s * n.0, t.1 + k * s * n.1);
+        let mut pts = Vec::new();
+        let mut s = range.0;
+        while s <= range.1 {
+            for side in [-1.0, 1.0] {
+                let (x, y) = edge(s, side);
+                let d = tangent(s);
+                // Along the normal to the right of the tangent, (−d.y, d.x),
+                // on the left edge (rising), against it on the right.
+                let g = (d.1 * side, -d.0 * side);
+                pts.push(EdgePoint {
+                    x: (x + C.0 as f64) as f32,
+                    y: (y + C.1 as f64) as f32,
+                    gx: (40.0 * g.0) as f32,
+                    gy: (40.0 * g.1) as f32,
+                });
+            }
+            s += 0.5;
+        }
+        let truth = [-1.0, 1.0].map(|side| {
+            // Middle-row crossing by bisection on s.
+            let (mut lo, mut hi) = (-200.0, 200.0);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if (edge(mid, side).1 > 0.0) == (edge(lo, side).1 > 0.0) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let d = tangent(lo);
+            (edge(lo, side), d.0.atan2(-d.1).to_degrees())
+        });
+        (pts, truth)
+    }
+
+    /// Each edge's points fitted as one straight line (what the accumulator
+    /// and the straight refit give): left edge first.
+    fn straight_lines(pts: &[EdgePoint]) -> [LineHalf; 2] {
+        [0usize, 1].map(|k| {
+            let side: Vec<(f32, f32)> = pts.iter().skip(k).step_by(2).map(|p| (p.x - C.0, p.y - C.1)).collect();
+            let like = LineHalf { angle: 0.0, rho: 0.0 };
+            super::super::fit_line(&side, &like).unwrap()
+        })
+    }
+
+    fn crossing_x(l: &LineHalf) -> f64 {
+        l.rho as f64 / (l.angle as f64).to_radians().cos()
+    }
+
+    #[test]
+    fn a_bending_band_is_measured_by_its_tangents_at_the_middle_row() {
+        let (pts, truth) = band(20.0, 30.0, 0.0015, 30.0, (-150.0, 50.0));
+        let lines = straight_lines(&pts);
+        // The straight fits are off by more than the hit tolerance's half...
+        for (l, (_, angle)) in lines.iter().zip(truth) {
+            assert!((l.angle as f64 - angle).abs() > 1.5, "{l:?} vs {angle}");
+        }
+        // ... the parabolas are not.
+        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).expect("a fit");
+        for (l, ((x, _), angle)) in out.iter().zip(truth) {
+            assert!((l.angle as f64 - angle).abs() < 0.2, "{l:?} vs {angle}");
+            assert!((crossing_x(l) - x).abs() < 0.3, "{l:?} vs x {x}");
+        }
+    }
+
+    #[test]
+    fn a_straight_band_leaves_its_straight_lines_standing() {
+        let (pts, _) = band(-35.0, -50.0, 0.0, 24.0, (-120.0, 120.0));
+        let lines = straight_lines(&pts);
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).is_none());
+        // A bend that just counts over that length (k·120²/2 ≥ 1 px) is fitted.
+        let (pts, truth) = band(-35.0, -50.0, 0.0002, 24.0, (-120.0, 120.0));
+        let lines = straight_lines(&pts);
+        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).expect("a fit");
+        for (l, ((x, _), angle)) in out.iter().zip(truth) {
+            assert!((l.angle as f64 - angle).abs() < 0.05, "{l:?} vs {angle}");
+            assert!((crossing_x(l) - x).abs() < 0.1, "{l:?} vs x {x}");
+        }
+    }
+
+    #[test]
+    fn edges_that_stop_short_of_the_middle_row_give_none() {
+        // Only above the middle row (s > 0 is up).
+        let (pts, _) = band(10.0, 0.0, 0.001, 30.0, (30.0, 140.0));
+        let lines = straight_lines(&pts);
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).is_none());
+    }
+
+    #[test]
+    fn edges_of_the_other_sense_are_not_gathered() {
+        // The same band called darker than its bed: no point agrees.
+        let (pts, _) = band(10.0, 0.0, 0.001, 30.0, (-120.0, 120.0));
+        let lines = straight_lines(&pts);
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], -1.0, &mut Vec::new()).is_none());
+    }
+
+    #[test]
+    fn a_nearly_horizontal_pair_gives_none() {
+        let (pts, _) = band(85.0, 0.0, 0.0, 30.0, (-150.0, 150.0));
+        let lines = straight_lines(&pts);
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).is_none());
+    }
+
+    #[test]
+    fn solve_finds_the_solution_and_refuses_a_singular_system() {
+        let a = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
+        let x = [1.0, -2.0, 0.5];
+        let b = [0, 1, 2].map(|i| (0..3).map(|j| a[i][j] * x[j]).sum::<f64>());
+        let got = solve(a, b).unwrap();
+        for (g, e) in got.iter().zip(x) {
+            assert!((g - e).abs() < 1e-12, "{got:?}");
+        }
+        assert!(solve([[1.0, 2.0], [2.0, 4.0]], [1.0, 2.0]).is_none());
+    }
+}
