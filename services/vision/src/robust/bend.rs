@@ -16,7 +16,10 @@
 //! gathers the edge points within a tolerance of the previous round's
 //! curves whose gradient agrees with the edge's sense and with the curve's
 //! local normal, so that the fit grows along the edges from where the
-//! straight lines touch them.
+//! straight lines touch them. The last rounds refit on the points near the
+//! middle row only, so that the tangent is measured where it is: a parabola
+//! through a straight leg and a corner's elbow beyond it would otherwise
+//! turn it towards the elbow too early.
 
 use super::lines::EdgePoint;
 use super::LineHalf;
@@ -27,7 +30,8 @@ use super::LineHalf;
 /// [`GROW_ROUNDS`] have run.
 const GROW_TOL: f64 = 3.0;
 const GROW_ROUNDS: usize = 8;
-/// Tolerances of the rounds that then tighten the fit.
+/// Tolerances of the rounds that then tighten the fit, on the points within
+/// `band` rows of the middle row only.
 const TIGHT_TOL: [f64; 2] = [2.5, 2.0];
 /// A point's gradient must lie within this angle of the curve's normal, degrees.
 const NORMAL_TOL_DEG: f32 = 20.0;
@@ -58,12 +62,14 @@ const S_SCALE: f64 = 100.0;
 /// the pair's straight edge lines (centred coordinates), left first; `sign`,
 /// +1 when the pipe is brighter than the bed (its left edge rises);
 /// `corridor`, scratch space reused between frames (the points near either
-/// line, see [`CORRIDOR_PX`], which all rounds draw from).
+/// line, see [`CORRIDOR_PX`], which all rounds draw from); `band`, how many
+/// rows either side of the middle row the tightening rounds keep.
 ///
 /// Rounds: up to [`GROW_ROUNDS`] at [`GROW_TOL`], each gathering the points
 /// near the curves of the round before (the straight lines at first) and
 /// refitting; they stop early once a round gathers as many points on each
-/// edge as the one before. Then one round at each of [`TIGHT_TOL`].
+/// edge as the one before. Then one round at each of [`TIGHT_TOL`], on the
+/// points within `band` rows of the middle row.
 ///
 /// Result: the two tangent lines, left first, each through its edge's
 /// middle-row crossing, with the angle taken within 90° of the input line's
@@ -71,18 +77,21 @@ const S_SCALE: f64 = 100.0;
 /// - a round gathers fewer than [`MIN_POINTS`] points on either edge, or the
 ///   fit is singular;
 /// - the fitted bend exceeds [`MAX_CURVATURE`], or is below [`MIN_BEND_PX`]
-///   (a straight pipe: its refined straight lines are the better measure);
+///   over the length the growing rounds reached (a straight pipe: its
+///   refined straight lines are the better measure);
 /// - the axis runs within about 12° of the horizontal (the middle row is no
 ///   place to measure it);
-/// - either edge's points do not reach past its middle-row crossing on both
-///   sides (the tangent there would be extrapolated).
+/// - either edge's points in the last round do not reach past its
+///   middle-row crossing on both sides (the tangent there would be
+///   extrapolated).
 pub(super) fn fit_bend(
     points: &[EdgePoint],
     (cx, cy): (f32, f32),
     left: &LineHalf,
     right: &LineHalf,
     sign: f32,
-    corridor: &mut Vec<[f64; 5]>,
+    corridor: &mut Vec<[f64; 6]>,
+    band: f64,
 ) -> Option<[LineHalf; 2]> {
     // The axis frame: up along the mean direction, across to its right, from
     // the midpoint of the two lines' feet.
@@ -135,13 +144,22 @@ pub(super) fn fit_bend(
         let [a, b, _] = model[k];
         if (n - (a + b * s)).abs() <= reach {
             let g = gx.hypot(gy).max(1e-9);
-            corridor.push([s, n, g_m / g, (gx * u.0 + gy * u.1) / g, k as f64]);
+            corridor.push([s, n, g_m / g, (gx * u.0 + gy * u.1) / g, k as f64, y + o.1]);
         }
     }
     let mut span = [[f64::MAX, f64::MIN]; 2];
+    let mut grown = span;
     let mut last_count = [0usize; 2];
     let mut round = 0;
     while round < GROW_ROUNDS + TIGHT_TOL.len() {
+        if round == GROW_ROUNDS {
+            grown = span;
+        }
+        // The tightening rounds measure the tangent from the points within
+        // `band` rows of the middle row only: a parabola through a straight
+        // leg and the elbow beyond it (a corner) would bend the tangent
+        // towards the elbow before the elbow reaches the middle row.
+        let local = round >= GROW_ROUNDS;
         let tol = if round < GROW_ROUNDS {
             GROW_TOL
         } else {
@@ -152,7 +170,10 @@ pub(super) fn fit_bend(
         let mut sums = [[0f64; 8]; 2];
         let mut count = [0usize; 2];
         span = [[f64::MAX, f64::MIN]; 2];
-        for &[s, n, g_m, g_u, side] in corridor.iter() {
+        for &[s, n, g_m, g_u, side, y] in corridor.iter() {
+            if local && y.abs() > band {
+                continue;
+            }
             let k = side as usize;
             let [a, b, c] = model[k];
             if (n - (a + b * s + c * s * s)).abs() > tol {
@@ -211,7 +232,7 @@ pub(super) fn fit_bend(
         return None;
     }
     // A bend too slight to tell from the straight lines: they stand.
-    let half = 0.25 * ((span[0][1] - span[0][0]) + (span[1][1] - span[1][0]));
+    let half = 0.25 * ((grown[0][1] - grown[0][0]) + (grown[1][1] - grown[1][0]));
     if model[0][2].abs() * half * half < MIN_BEND_PX {
         return None;
     }
@@ -298,6 +319,10 @@ mod tests {
     /// Plane size of the tests (half resolution of 640×480) and its centre.
     const C: (f32, f32) = (159.5, 119.5);
 
+    /// Rows either side of the middle row of the last rounds (the detector's
+    /// `refine_band` of 0.21 at 240 rows).
+    const BAND: f64 = 50.4;
+
     /// An edge's middle-row point (centred) and tangent angle, degrees.
     type EdgeTruth = ((f64, f64), f64);
 
@@ -372,7 +397,7 @@ mod tests {
             assert!((l.angle as f64 - angle).abs() > 1.5, "{l:?} vs {angle}");
         }
         // ... the parabolas are not.
-        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).expect("a fit");
+        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).expect("a fit");
         for (l, ((x, _), angle)) in out.iter().zip(truth) {
             assert!((l.angle as f64 - angle).abs() < 0.2, "{l:?} vs {angle}");
             assert!((crossing_x(l) - x).abs() < 0.3, "{l:?} vs x {x}");
@@ -383,11 +408,11 @@ mod tests {
     fn a_straight_band_leaves_its_straight_lines_standing() {
         let (pts, _) = band(-35.0, -50.0, 0.0, 24.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).is_none());
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).is_none());
         // A bend that just counts over that length (k·120²/2 ≥ 1 px) is fitted.
         let (pts, truth) = band(-35.0, -50.0, 0.0002, 24.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
-        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).expect("a fit");
+        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).expect("a fit");
         for (l, ((x, _), angle)) in out.iter().zip(truth) {
             assert!((l.angle as f64 - angle).abs() < 0.05, "{l:?} vs {angle}");
             assert!((crossing_x(l) - x).abs() < 0.1, "{l:?} vs x {x}");
@@ -395,11 +420,63 @@ mod tests {
     }
 
     #[test]
+    fn a_corner_beyond_the_band_does_not_turn_the_tangent() {
+        // A straight vertical leg up to 55 rows above the middle row (just
+        // beyond the band), then an elbow of 200 px radius turning right (a
+        // pool corner seen from above): the tangent at the middle row is the
+        // leg's.
+        let (r, w) = (200.0f64, 24.0);
+        let mut pts = Vec::new();
+        let mut push = |x: f64, y: f64, g: (f64, f64)| {
+            pts.push(EdgePoint {
+                x: (x + C.0 as f64) as f32,
+                y: (y + C.1 as f64) as f32,
+                gx: (40.0 * g.0) as f32,
+                gy: (40.0 * g.1) as f32,
+            })
+        };
+        for i in 0..=238 {
+            let y = 119.0 - i as f64; // from the bottom row to the top row
+            for side in [-1.0, 1.0] {
+                let (x0, y0) = if y >= -55.0 {
+                    (side * w / 2.0, y)
+                } else {
+                    // On the elbow: the centre of its arc is r to the right of
+                    // the leg's end; the angle turned so far is φ.
+                    let phi = ((-55.0 - y) / (r - side * w / 2.0)).min(1.2);
+                    let rr = r - side * w / 2.0;
+                    (r - rr * phi.cos(), -55.0 - rr * phi.sin())
+                };
+                // The left edge rises (gradient to the right of up).
+                push(x0, y0, (-side, 0.0));
+            }
+        }
+        // The detector's straight lines are fitted near the middle row.
+        let near: Vec<EdgePoint> = pts
+            .iter()
+            .copied()
+            .filter(|p| (p.y - C.1).abs() as f64 <= BAND)
+            .collect();
+        let lines = straight_lines(&near);
+        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND);
+        // Either the straight lines stand (None) or the tangent is the leg's.
+        let measured = out.unwrap_or(lines);
+        for (l, x) in measured.iter().zip([-w / 2.0, w / 2.0]) {
+            assert!(l.angle.abs() < 0.1, "{l:?}");
+            assert!((crossing_x(l) - x).abs() < 0.2, "{l:?} vs x {x}");
+        }
+        // What this guards: the same fit on the whole edges, elbow included,
+        // turns the tangent towards the elbow.
+        let whole = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), f64::MAX).expect("a fit");
+        assert!(whole.iter().all(|l| l.angle > 0.5), "{whole:?}");
+    }
+
+    #[test]
     fn edges_that_stop_short_of_the_middle_row_give_none() {
         // Only above the middle row (s > 0 is up).
         let (pts, _) = band(10.0, 0.0, 0.001, 30.0, (30.0, 140.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).is_none());
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).is_none());
     }
 
     #[test]
@@ -407,14 +484,14 @@ mod tests {
         // The same band called darker than its bed: no point agrees.
         let (pts, _) = band(10.0, 0.0, 0.001, 30.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], -1.0, &mut Vec::new()).is_none());
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], -1.0, &mut Vec::new(), BAND).is_none());
     }
 
     #[test]
     fn a_nearly_horizontal_pair_gives_none() {
         let (pts, _) = band(85.0, 0.0, 0.0, 30.0, (-150.0, 150.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new()).is_none());
+        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).is_none());
     }
 
     #[test]

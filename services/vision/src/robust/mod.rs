@@ -41,13 +41,14 @@
 //!    ([`RobustParams::max_perspective_ratio`]).
 //! 6. **Refinement**: each edge is re-fitted to its own edge points near the
 //!    middle row, in rounds that each gather the points near the previous
-//!    round's line; then both edges are fitted as parabolas sharing one bend
-//!    (the private `bend` module), grown along the edges from those lines, and the pipe is
-//!    measured by their tangents where they cross the middle row. When the
-//!    edges' points do not reach past the middle row (the straight part of a
-//!    bending pipe ends short of it), both edges are followed along the band
-//!    to it instead (`Pass::walk_band`). The convention's angle, offset and
-//!    width are measured at full resolution.
+//!    round's line. When the verified stretch ends short of the middle row,
+//!    or the band turns away just above it (a corner's elbow), both edges
+//!    are followed along the band to the middle row (`Pass::walk_band`);
+//!    otherwise both edges are fitted as parabolas sharing one bend (the
+//!    private `bend` module), grown along the edges from those lines, and
+//!    the pipe is measured by their tangents where they cross the middle
+//!    row. The convention's angle, offset and width are measured at full
+//!    resolution.
 //!
 //! A search hint from the tracker (expected angle and offset with windows)
 //! makes the candidates inside the window win when they verify; otherwise the
@@ -163,7 +164,8 @@ pub struct RobustParams {
     pub walk_band: f32,
     /// Measure the pipe by both edges fitted as parabolas sharing one bend,
     /// at their tangents where they cross the middle row (the refined
-    /// straight edges seed the fit); off, the refined straight edges are
+    /// straight edges seed the fit), where the band is not walked to the
+    /// middle row (`walk_band`); off, the refined straight edges are
     /// measured as they are.
     pub fit_bends: bool,
 }
@@ -350,7 +352,7 @@ struct Pass {
     /// Edge points near a line being refined (centred coordinates).
     near: Vec<(f32, f32)>,
     /// Edge points near a pair being fitted as a bend (`bend::fit_bend`).
-    corridor: Vec<[f64; 5]>,
+    corridor: Vec<[f64; 6]>,
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
@@ -1400,10 +1402,12 @@ impl Pass {
             None
         };
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        // Both edges fitted as parabolas (`bend`) give the tangent at the
-        // middle row where their points reach past it; the walk is the
-        // fallback where they do not.
-        let bent = if params.fit_bends {
+        // Elsewhere, both edges fitted as parabolas (`bend`) give the
+        // tangent at the middle row where their points reach past it. The
+        // walk goes first: it follows the band at the middle row itself,
+        // where a parabola through a straight leg and an elbow (a corner)
+        // would stay with the straight leg.
+        let bent = if params.fit_bends && walked.is_none() {
             bend::fit_bend(
                 &self.points,
                 (cx, cy),
@@ -1411,11 +1415,11 @@ impl Pass {
                 &fitted[1],
                 c.sign,
                 &mut self.corridor,
+                band as f64,
             )
         } else {
             None
         };
-        let walked = if bent.is_some() { None } else { walked };
         if let Some(lines) = bent {
             fitted = lines;
         }
