@@ -42,12 +42,10 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     // 77.6 % / 13.3 %).
     assert!(r.hit_rate >= 0.825, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.12, "robust false detections {:.3}", r.false_rate);
-    // Level by level (measured: easy 98.4 % / 0 %, medium 90.6 % / 0 %,
-    // hard 84.4 % / 9.1 %; easy was 100 % before the parabola fit, which
-    // moved easy frame 0192's offset error from −11.8 to −13.3 px: a wide
-    // shaded pipe whose right edge is found on its highlight, inside it).
+    // Level by level (measured: easy 100 % / 0 %, medium 90.6 % / 0 %,
+    // hard 84.4 % / 9.1 %).
     let easy = level(&robust, "easy");
-    assert!(easy.hit_rate >= 0.96 && easy.false_detections == 0, "easy: {easy:?}");
+    assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");
     assert!(
         medium.hit_rate >= 0.89 && medium.false_detections == 0,
@@ -59,7 +57,8 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     // 97.2 % of 36, strong bend 62.9 % of 62; before the parabola fit
     // 88.5 %, 97.2 %, 59.7 %; each floor one frame below): strong bends are
     // the weak class, and a change that helps them must not cost straight
-    // pipes more than the one frame this one did.
+    // pipes more than the one frame this one did (extreme frame 0291, a
+    // faint straight pipe on rocks, −2.1° → +4.0°).
     let shape = |name: &str| summarize(robust.iter().filter(|r| r.truth.shape == Some(name)));
     let [straight, gentle, strong] = synthetic::BEND_CLASSES.map(shape);
     assert_eq!(

@@ -76,9 +76,9 @@ const S_SCALE: f64 = 100.0;
 /// (so `rho` keeps its side). `None` when:
 /// - a round gathers fewer than [`MIN_POINTS`] points on either edge, or the
 ///   fit is singular;
-/// - the fitted bend exceeds [`MAX_CURVATURE`], or is below [`MIN_BEND_PX`]
-///   over the length the growing rounds reached (a straight pipe: its
-///   refined straight lines are the better measure);
+/// - the bend the growing rounds fitted exceeds [`MAX_CURVATURE`], or is
+///   below [`MIN_BEND_PX`] over the length they reached (a straight pipe:
+///   its refined straight lines are the better measure);
 /// - the axis runs within about 12° of the horizontal (the middle row is no
 ///   place to measure it);
 /// - either edge's points in the last round do not reach past its
@@ -129,7 +129,8 @@ pub(super) fn fit_bend(
     // Rising (gradient along +m) on the left when the pipe is brighter.
     let rising = [sign > 0.0, sign <= 0.0];
     // The edge points in a corridor around the two lines, once, in the axis
-    // frame: (s, n, unit gradient along m and along u, edge index).
+    // frame: (s, n, unit gradient along m and along u, edge index, centred
+    // row).
     corridor.clear();
     for p in points {
         let (x, y) = (p.x as f64 - cx as f64 - o.0, p.y as f64 - cy as f64 - o.1);
@@ -149,11 +150,13 @@ pub(super) fn fit_bend(
     }
     let mut span = [[f64::MAX, f64::MIN]; 2];
     let mut grown = span;
+    let mut grown_c = 0.0;
     let mut last_count = [0usize; 2];
     let mut round = 0;
     while round < GROW_ROUNDS + TIGHT_TOL.len() {
         if round == GROW_ROUNDS {
             grown = span;
+            grown_c = model[0][2];
         }
         // The tightening rounds measure the tangent from the points within
         // `band` rows of the middle row only: a parabola through a straight
@@ -228,12 +231,12 @@ pub(super) fn fit_bend(
         };
         last_count = count;
     }
-    if (2.0 * model[0][2]).abs() > MAX_CURVATURE {
+    if (2.0 * grown_c).abs() > MAX_CURVATURE {
         return None;
     }
     // A bend too slight to tell from the straight lines: they stand.
     let half = 0.25 * ((grown[0][1] - grown[0][0]) + (grown[1][1] - grown[1][0]));
-    if model[0][2].abs() * half * half < MIN_BEND_PX {
+    if grown_c.abs() * half * half < MIN_BEND_PX {
         return None;
     }
     let mut out = [LineHalf::default(); 2];
@@ -388,6 +391,15 @@ mod tests {
         l.rho as f64 / (l.angle as f64).to_radians().cos()
     }
 
+    /// Each line's angle within `angle_tol` degrees and middle-row crossing
+    /// within `x_tol` px of its edge's truth.
+    fn assert_measures(lines: &[LineHalf; 2], truth: &[EdgeTruth; 2], angle_tol: f64, x_tol: f64) {
+        for (l, &((x, _), angle)) in lines.iter().zip(truth) {
+            assert!((l.angle as f64 - angle).abs() < angle_tol, "{l:?} vs {angle}");
+            assert!((crossing_x(l) - x).abs() < x_tol, "{l:?} vs x {x}");
+        }
+    }
+
     #[test]
     fn a_bending_band_is_measured_by_its_tangents_at_the_middle_row() {
         let (pts, truth) = band(20.0, 30.0, 0.0015, 30.0, (-150.0, 50.0));
@@ -398,10 +410,7 @@ mod tests {
         }
         // ... the parabolas are not.
         let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).expect("a fit");
-        for (l, ((x, _), angle)) in out.iter().zip(truth) {
-            assert!((l.angle as f64 - angle).abs() < 0.2, "{l:?} vs {angle}");
-            assert!((crossing_x(l) - x).abs() < 0.3, "{l:?} vs x {x}");
-        }
+        assert_measures(&out, &truth, 0.2, 0.3);
     }
 
     #[test]
@@ -413,10 +422,7 @@ mod tests {
         let (pts, truth) = band(-35.0, -50.0, 0.0002, 24.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
         let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).expect("a fit");
-        for (l, ((x, _), angle)) in out.iter().zip(truth) {
-            assert!((l.angle as f64 - angle).abs() < 0.05, "{l:?} vs {angle}");
-            assert!((crossing_x(l) - x).abs() < 0.1, "{l:?} vs x {x}");
-        }
+        assert_measures(&out, &truth, 0.05, 0.1);
     }
 
     #[test]

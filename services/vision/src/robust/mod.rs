@@ -45,10 +45,10 @@
 //!    or the band turns away just above it (a corner's elbow), both edges
 //!    are followed along the band to the middle row (`Pass::walk_band`);
 //!    otherwise both edges are fitted as parabolas sharing one bend (the
-//!    private `bend` module), grown along the edges from those lines, and
-//!    the pipe is measured by their tangents where they cross the middle
-//!    row. The convention's angle, offset and width are measured at full
-//!    resolution.
+//!    private `bend` module), grown along the edges from those lines and
+//!    refitted on the points near the middle row, and the pipe is measured
+//!    by their tangents where they cross it. The convention's angle, offset
+//!    and width are measured at full resolution.
 //!
 //! A search hint from the tracker (expected angle and offset with windows)
 //! makes the candidates inside the window win when they verify; otherwise the
