@@ -21,6 +21,8 @@
 //! through a straight leg and a corner's elbow beyond it would otherwise
 //! turn it towards the elbow too early.
 
+use pipetrack_common::geometry;
+
 use super::lines::EdgePoint;
 use super::LineHalf;
 
@@ -263,14 +265,8 @@ pub(super) fn fit_bend(
         let d = (u.0 + slope * m.0, u.1 + slope * m.1);
         // Angle of the up direction d = (sin a, −cos a), kept within 90° of
         // the straight line's so the normal keeps its side.
-        let mut angle = d.0.atan2(-d.1).to_degrees();
         let was = lines[k].angle as f64;
-        while angle - was > 90.0 {
-            angle -= 180.0;
-        }
-        while angle - was < -90.0 {
-            angle += 180.0;
-        }
+        let angle = was + geometry::angle_diff_deg(d.0.atan2(-d.1).to_degrees(), was);
         let r = angle.to_radians();
         out[k] = LineHalf {
             angle: angle as f32,
@@ -329,6 +325,17 @@ mod tests {
     /// An edge's middle-row point (centred) and tangent angle, degrees.
     type EdgeTruth = ((f64, f64), f64);
 
+    /// The edge point at centred (x, y) with gradient 40·`g` (`g` a unit
+    /// direction), in plane coordinates.
+    fn edge_point(x: f64, y: f64, g: (f64, f64)) -> EdgePoint {
+        EdgePoint {
+            x: (x + C.0 as f64) as f32,
+            y: (y + C.1 as f64) as f32,
+            gx: (40.0 * g.0) as f32,
+            gy: (40.0 * g.1) as f32,
+        }
+    }
+
     /// Edge points of a band on the quadratic centreline
     /// `anchor + s·t + (k s²/2)·n` (t up at `angle_deg`, n to its right),
     /// `width` across, over `s` in `range` every 0.5 px; bright on a dark bed
@@ -350,13 +357,7 @@ mod tests {
                 let d = tangent(s);
                 // Along the normal to the right of the tangent, (−d.y, d.x),
                 // on the left edge (rising), against it on the right.
-                let g = (d.1 * side, -d.0 * side);
-                pts.push(EdgePoint {
-                    x: (x + C.0 as f64) as f32,
-                    y: (y + C.1 as f64) as f32,
-                    gx: (40.0 * g.0) as f32,
-                    gy: (40.0 * g.1) as f32,
-                });
+                pts.push(edge_point(x, y, (d.1 * side, -d.0 * side)));
             }
             s += 0.5;
         }
@@ -433,14 +434,6 @@ mod tests {
         // leg's.
         let (r, w) = (200.0f64, 24.0);
         let mut pts = Vec::new();
-        let mut push = |x: f64, y: f64, g: (f64, f64)| {
-            pts.push(EdgePoint {
-                x: (x + C.0 as f64) as f32,
-                y: (y + C.1 as f64) as f32,
-                gx: (40.0 * g.0) as f32,
-                gy: (40.0 * g.1) as f32,
-            })
-        };
         for i in 0..=238 {
             let y = 119.0 - i as f64; // from the bottom row to the top row
             for side in [-1.0, 1.0] {
@@ -454,7 +447,7 @@ mod tests {
                     (r - rr * phi.cos(), -55.0 - rr * phi.sin())
                 };
                 // The left edge rises (gradient to the right of up).
-                push(x0, y0, (-side, 0.0));
+                pts.push(edge_point(x0, y0, (-side, 0.0)));
             }
         }
         // The detector's straight lines are fitted near the middle row.
