@@ -35,15 +35,17 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 83.1 % hits (212 of 255), 11.1 %
-    // false (5 of 45), after the parabola fit of a bending pipe's edges
-    // (before it 82.7 % / 11.1 %; before the refit rounds 81.2 % / 11.1 %;
+    // Measured when this floor was set: 83.1 % hits (212 of 255), 8.9 %
+    // false (4 of 45), after the rule that a pipe measured narrower than
+    // `min_width` is not reported (before it 83.1 % / 11.1 %; before the
+    // parabola fit of a bending pipe's edges 82.7 % / 11.1 %; before the refit rounds 81.2 % / 11.1 %;
     // before the pipe-and-shadow rule and the perspective allowance
     // 77.6 % / 13.3 %).
     assert!(r.hit_rate >= 0.825, "robust hit rate {:.3}", r.hit_rate);
-    assert!(r.false_rate <= 0.12, "robust false detections {:.3}", r.false_rate);
+    assert!(r.false_rate <= 0.09, "robust false detections {:.3}", r.false_rate);
     // Level by level (measured: easy 100 % / 0 %, medium 90.6 % / 0 %,
-    // hard 84.4 % / 9.1 %).
+    // hard 84.4 % / 0 %; its one false detection before the width rule was
+    // a thin line measured 19.1 px wide).
     let easy = level(&robust, "easy");
     assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");
@@ -52,7 +54,7 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
         "medium: {medium:?}"
     );
     let hard = level(&robust, "hard");
-    assert!(hard.hit_rate >= 0.82, "hard: {hard:?}");
+    assert!(hard.hit_rate >= 0.82 && hard.false_detections == 0, "hard: {hard:?}");
     // By the pipe's shape (measured: straight 87.9 % of 157, gentle bend
     // 97.2 % of 36, strong bend 62.9 % of 62; before the parabola fit
     // 88.5 %, 97.2 %, 59.7 %; each floor one frame below): strong bends are

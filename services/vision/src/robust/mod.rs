@@ -492,6 +492,15 @@ impl RobustDetector {
             self.chosen = k;
             if c.confidence >= self.params.min_confidence {
                 self.passes[k].finish(&self.params, &c, frame.width(), frame.height(), &mut det);
+                // The pair's width range applies to the measurement too: a
+                // pair that verified at a plausible width somewhere but
+                // measures narrower at the middle row is a rope or a thin
+                // line there, not a pipe.
+                if det.width_px < self.params.min_width * frame.width() as f32 {
+                    det.found = false;
+                    det.edges = Default::default();
+                    (det.angle_deg, det.offset_px, det.width_px) = (0.0, 0.0, 0.0);
+                }
             } else {
                 det.confidence = c.confidence;
             }
