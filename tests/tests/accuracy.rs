@@ -35,14 +35,15 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 83.1 % hits (212 of 255), 8.9 %
-    // false (4 of 45), after the rule that a pipe measured narrower than
-    // `min_width` is not reported (before it 83.1 % / 11.1 %; before the
+    // Measured when this floor was set: 83.1 % hits (212 of 255), 6.7 %
+    // false (3 of 45), after the lane-stripe rule (`lane_period`; before it
+    // 83.1 % / 8.9 %; before the rule that a pipe measured narrower than
+    // `min_width` is not reported 83.1 % / 11.1 %; before the
     // parabola fit of a bending pipe's edges 82.7 % / 11.1 %; before the refit rounds 81.2 % / 11.1 %;
     // before the pipe-and-shadow rule and the perspective allowance
     // 77.6 % / 13.3 %).
     assert!(r.hit_rate >= 0.825, "robust hit rate {:.3}", r.hit_rate);
-    assert!(r.false_rate <= 0.09, "robust false detections {:.3}", r.false_rate);
+    assert!(r.false_rate <= 0.07, "robust false detections {:.3}", r.false_rate);
     // Level by level (measured: easy 100 % / 0 %, medium 90.6 % / 0 %,
     // hard 84.4 % / 0 %; its one false detection before the width rule was
     // a thin line measured 19.1 px wide).

@@ -1,7 +1,8 @@
 //! The robust detector's scene rules, each on a pair of painted frames that
 //! differ only in what the rule looks at: the floor's texture running on
 //! through a band or hidden under it, a band alone or one of a periodic
-//! set, a pipe that ends in view from the near field or from the far field,
+//! set, a lane stripe with its tiles' grout across it or a plain band, a
+//! pipe that ends in view from the near field or from the far field,
 //! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, and a
 //! bending pipe measured by its tangent at the middle row.
@@ -209,6 +210,42 @@ fn a_pipe_that_ends_in_view_is_judged_on_its_stretch_when_it_comes_from_the_near
     det.detect(&far.frame().view(), None);
     let c = candidate_at(&det, -65.0, offset as f64).expect("the far pipe is a candidate");
     assert!(c.ends_in_frame.is_none(), "far field: {c:?}");
+}
+
+#[test]
+fn a_band_with_grout_lines_across_it_at_a_tile_pitch_is_a_lane_stripe() {
+    // A flat floor that shows no grid (turbid water hides the grout on the
+    // light tiles); a dark band 60 px wide, once with lighter grout lines
+    // across it every 50 px (the joints between a lane's dark tiles) and
+    // once plain. Both are shaded alike, so only the repetition differs.
+    let (angle, offset, width) = (10.0f32, -60.0f32, 60.0);
+    let shade = cylinder(50.0, 20.0);
+    let mut lane = Canvas::floor(170.0);
+    lane.band(angle, offset, width, -1e4, 1e4, &shade, |_, _| false);
+    lane.band(
+        angle,
+        offset,
+        width,
+        -1e4,
+        1e4,
+        |_| 100.0,
+        |x, y| axis_coords(x, y, angle, offset).1.rem_euclid(50.0) >= 4.0,
+    );
+    let mut pipe = Canvas::floor(170.0);
+    pipe.band(angle, offset, width, -1e4, 1e4, &shade, |_, _| false);
+    let mut det = RobustDetector::new(RobustParams::default());
+    det.detect(&lane.frame().view(), None);
+    let lane_c = candidate_at(&det, angle as f64, offset as f64).expect("the lane stripe is a candidate");
+    let pipe_out = det.detect(&pipe.frame().view(), None);
+    let pipe_c = candidate_at(&det, angle as f64, offset as f64).expect("the band is a candidate");
+    assert!(lane_c.floor_checked && pipe_c.floor_checked);
+    assert!(lane_c.period >= 0.5, "grout across the lane: period {}", lane_c.period);
+    assert!(pipe_c.period <= 0.2, "a plain band: period {}", pipe_c.period);
+    // The floor beside shows no grout, so the floor-through rule cannot
+    // tell them apart.
+    assert!(lane_c.through.abs() < 0.25, "{lane_c:?}");
+    assert!(lane_c.confidence <= 0.25 * pipe_c.confidence, "{lane_c:?}\n{pipe_c:?}");
+    assert!(pipe_out.found, "the plain shaded band is reported: {pipe_out:?}");
 }
 
 #[test]

@@ -145,6 +145,13 @@ pub struct RobustParams {
     pub repeat: (f32, f32),
     /// Factor on the score and confidence of a repeated band.
     pub repeat_penalty: f32,
+    /// A band whose interior repeats along its axis at a tile's pitch
+    /// ([`Candidate::period`]) is a painted lane stripe, the grout between
+    /// its tiles showing through the paint: from the first value its score
+    /// and confidence fall linearly, to `lane_penalty` times at the second.
+    pub lane_period: (f32, f32),
+    /// Factor on the score and confidence of such a band.
+    pub lane_penalty: f32,
     /// A band containing a nested candidate that shares one of its edges,
     /// with the strip between at this range of levels from the bed (0) to
     /// the nested band's interior (1) ([`Candidate::stair`]), is a pipe
@@ -198,6 +205,8 @@ impl Default for RobustParams {
             floor_penalty: 0.2,
             repeat: (0.4, 0.7),
             repeat_penalty: 0.3,
+            lane_period: (0.35, 0.5),
+            lane_penalty: 0.2,
             stair: (0.15, 0.65),
             stair_penalty: 0.3,
             min_confidence: 0.45,
@@ -253,7 +262,13 @@ pub struct Candidate {
     /// (a staircase: a pipe and its cast shadow taken as one band) the band
     /// is scored down in favour of the nested one.
     pub stair: f32,
-    /// Whether `through` and `repeat` were measured (only the best few are).
+    /// How regularly the band's interior repeats along its axis at a tile's
+    /// pitch, in the frame's own grey levels (the rule is documented on the
+    /// private `Pass::interior_period`): near 1 for a painted lane stripe
+    /// with grout lines across it, near 0 for a pipe.
+    pub period: f32,
+    /// Whether `through`, `repeat` and `period` were measured (only the best
+    /// few are).
     pub floor_checked: bool,
     /// Rows (centred, half resolution, top first) of the longest stretch of
     /// good stations along the axis (single failing stations bridged).
@@ -834,9 +849,11 @@ impl Pass {
             let c = &mut verified[i];
             c.through = self.floor_through(c);
             c.repeat = self.repeats(c);
+            c.period = self.interior_period(raw, c);
             c.floor_checked = true;
             let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
-                * ramp(c.repeat, params.repeat, params.repeat_penalty);
+                * ramp(c.repeat, params.repeat, params.repeat_penalty)
+                * ramp(c.period, params.lane_period, params.lane_penalty);
             c.score *= f;
             c.confidence *= f;
         }
@@ -1101,6 +1118,122 @@ impl Pass {
             * sat(c.contrast, 3.0 * params.min_contrast).sqrt()
             * sat(c.coverage, 0.3).sqrt()
             * shaded;
+    }
+
+    /// How regularly the interior of `c` repeats along its axis at a tile's
+    /// pitch: the grout lines between the tiles of a painted lane stripe
+    /// cross it at the pitch of the floor's grid, and show through the paint
+    /// even where the turbid floor beside it hides them; a pipe's interior
+    /// (shading, growth, snow) does not repeat.
+    ///
+    /// Rules: along the axis, every 1 px (half resolution) inside the frame,
+    /// the mean of the frame's own grey levels in the pass's projection
+    /// (unclamped: the normalised plane clips a dark lane flat) at 5 points
+    /// over 20–80 % of the width. The profile is band-passed: its running
+    /// mean over ±[`PERIOD_SMOOTH`] steps less its running mean over
+    /// ±[`PERIOD_DETREND`] (keeps grout lines blurred by the water, drops
+    /// single snow specks and the illumination's drift). The result is the
+    /// largest, over lags L in [`PERIOD_LAGS`] (the generator's and common
+    /// pools' tile pitches), of the smaller of the profile's normalised
+    /// autocorrelations at L and 2L (a periodic comb keeps both; texture
+    /// correlated over a few steps keeps neither); 0 when fewer than
+    /// [`PERIOD_MIN_STATIONS`] stations fall inside the frame, when 2L
+    /// leaves fewer than 32 overlapping steps, or when the band-passed
+    /// profile's RMS is under [`PERIOD_MIN_RMS`] grey levels (a smooth
+    /// interior's residual is noise and quantisation, whatever its shape).
+    fn interior_period(&self, raw: &Raw, c: &Candidate) -> f32 {
+        const MAX_STEPS: usize = 512;
+        let (w, h) = (self.proj.width(), self.proj.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let ((dx, dy), mid) = c.axis();
+        let m = (-dy, dx);
+        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let reach = (w as f32).hypot(h as f32) / 2.0;
+        let raw_at = |x: f32, y: f32| -> Option<f32> {
+            let (xi, yi) = ((x + cx).round(), (y + cy).round());
+            if xi < 0.0 || yi < 0.0 {
+                return None;
+            }
+            project::block_value(raw.frame, raw.projection, xi as usize, yi as usize)
+        };
+        let mut profile = [0f32; MAX_STEPS];
+        let mut n = 0;
+        let mut t = -reach;
+        'stations: while t <= reach && n < MAX_STEPS {
+            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+            t += 1.0;
+            let (ul, ur) = (
+                crossing(nl, c.left.rho, (px, py), m),
+                crossing(nr, c.right.rho, (px, py), m),
+            );
+            let width = ur - ul;
+            if width <= 2.0 {
+                continue;
+            }
+            let mut sum = 0.0;
+            for k in 0..5 {
+                let u = ul + (0.2 + 0.15 * k as f32) * width;
+                match raw_at(px + u * m.0, py + u * m.1) {
+                    Some(v) => sum += v,
+                    None => continue 'stations,
+                }
+            }
+            profile[n] = sum / 5.0;
+            n += 1;
+        }
+        if n < PERIOD_MIN_STATIONS {
+            return 0.0;
+        }
+        // Running means by prefix sums.
+        let mut prefix = [0f32; MAX_STEPS + 1];
+        for k in 0..n {
+            prefix[k + 1] = prefix[k] + profile[k];
+        }
+        let box_mean = |k: usize, r: usize| {
+            let (a, b) = (k.saturating_sub(r), (k + r + 1).min(n));
+            (prefix[b] - prefix[a]) / (b - a) as f32
+        };
+        let mut band = [0f32; MAX_STEPS];
+        for (k, v) in band[..n].iter_mut().enumerate() {
+            *v = box_mean(k, PERIOD_SMOOTH) - box_mean(k, PERIOD_DETREND);
+        }
+        let band = &band[..n];
+        let rms = (band.iter().map(|v| v * v).sum::<f32>() / n as f32).sqrt();
+        if rms < PERIOD_MIN_RMS {
+            return 0.0;
+        }
+        // Normalised autocorrelation at each lag from L to 2L (sums of
+        // squares by prefix sums, products in 8 lanes so they vectorise).
+        let mut squares = [0f32; MAX_STEPS + 1];
+        for k in 0..n {
+            squares[k + 1] = squares[k] + band[k] * band[k];
+        }
+        let (lo, hi) = PERIOD_LAGS;
+        let mut acf = [f32::NAN; 2 * PERIOD_LAGS.1 + 1];
+        for (lag, r) in acf.iter_mut().enumerate().take(2 * hi + 1).skip(lo) {
+            if lag + 32 > n {
+                break;
+            }
+            let (a, b) = (&band[..n - lag], &band[lag..]);
+            let mut lanes = [0f32; 8];
+            let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+            let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+            for (xa, xb) in ca.zip(cb) {
+                for i in 0..8 {
+                    lanes[i] += xa[i] * xb[i];
+                }
+            }
+            let ab = lanes.iter().sum::<f32>() + tail;
+            let (aa, bb) = (squares[n - lag], squares[n] - squares[lag]);
+            if aa > 0.0 && bb > 0.0 {
+                *r = ab / (aa * bb).sqrt();
+            }
+        }
+        // Lags left NaN (too long for the profile, or a flat one) are skipped.
+        (lo..=hi)
+            .filter(|&lag| !acf[lag].is_nan() && !acf[2 * lag].is_nan())
+            .map(|lag| acf[lag].min(acf[2 * lag]))
+            .fold(0f32, f32::max)
     }
 
     /// How much the floor's texture runs on through the band of `c`.
@@ -1810,6 +1943,15 @@ const WALK_STEP: f32 = 3.0;
 const FLOOR_CHECKED: usize = 3;
 /// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
 const REPEAT_STEP: f32 = 8.0;
+/// `Pass::interior_period`: the lags tried (half-resolution px; tile
+/// pitches of 24–96 px in the frame), the band-pass's two half-widths
+/// (steps), the fewest stations and the least RMS of the band-passed
+/// profile (grey levels).
+const PERIOD_LAGS: (usize, usize) = (12, 48);
+const PERIOD_SMOOTH: usize = 2;
+const PERIOD_DETREND: usize = 12;
+const PERIOD_MIN_STATIONS: usize = 64;
+const PERIOD_MIN_RMS: f32 = 3.0;
 /// Step along the axis of [`Pass::floor_through`]'s profiles, half-resolution px.
 const THROUGH_STEP: f32 = 2.0;
 /// Rounds of [`Pass::refit`] (the first fit on the accumulator's line included).
