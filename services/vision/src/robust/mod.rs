@@ -554,9 +554,20 @@ fn width_range(p: &RobustParams, w_half: usize) -> (f32, f32) {
 }
 
 /// The frame and a pass's projection, for sampling unclamped values.
-struct Raw<'a, 'f> {
-    frame: &'a Frame<'f>,
-    projection: &'a project::Projection,
+struct Raw<'a> {
+    blocks: project::BlockSampler<'a>,
+}
+
+impl Raw<'_> {
+    /// The block value at centred half-resolution (x, y) of a plane centred
+    /// on (`cx`, `cy`) (nearest pixel); `None` outside the frame.
+    fn at(&self, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> {
+        let (xi, yi) = ((x + cx).round(), (y + cy).round());
+        if xi < 0.0 || yi < 0.0 {
+            return None;
+        }
+        self.blocks.at(xi as usize, yi as usize)
+    }
 }
 
 /// Orders candidates from different passes: a passing candidate before a
@@ -620,7 +631,13 @@ impl Pass {
         let min_votes = 2 * (h.min(w) as f32 * params.min_line_fraction) as u32;
         self.voter.peaks(min_votes, 2 * params.max_peaks, &mut self.peaks);
         laps.lap(Stage::Lines);
-        let best = self.best_candidate(params, hint, &Raw { frame, projection });
+        let best = self.best_candidate(
+            params,
+            hint,
+            &Raw {
+                blocks: project::BlockSampler::new(frame, projection),
+            },
+        );
         laps.lap(Stage::Pick);
         best
     }
@@ -906,13 +923,7 @@ impl Pass {
         let (nl, nr) = (c.left.normal(), c.right.normal());
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
-        let raw_at = |x: f32, y: f32| -> Option<f32> {
-            let (xi, yi) = ((x + cx).round(), (y + cy).round());
-            if xi < 0.0 || yi < 0.0 {
-                return None;
-            }
-            project::block_value(raw.frame, raw.projection, xi as usize, yi as usize)
-        };
+        let raw_at = |x: f32, y: f32| raw.at(cx, cy, x, y);
         let mut raw_ext = 0f32;
         let (mut wmin, mut wmax) = (f32::MAX, 0f32);
         // Width at the lowest and the highest station with an edge in the
@@ -1149,13 +1160,7 @@ impl Pass {
         let m = (-dy, dx);
         let (nl, nr) = (c.left.normal(), c.right.normal());
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let raw_at = |x: f32, y: f32| -> Option<f32> {
-            let (xi, yi) = ((x + cx).round(), (y + cy).round());
-            if xi < 0.0 || yi < 0.0 {
-                return None;
-            }
-            project::block_value(raw.frame, raw.projection, xi as usize, yi as usize)
-        };
+        let raw_at = |x: f32, y: f32| raw.at(cx, cy, x, y);
         let mut profile = [0f32; MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;

@@ -177,29 +177,68 @@ fn second_direction(c: &[f64; 6], v1: &[f32; 3]) -> [f32; 3] {
     v.map(|x| x as f32)
 }
 
-/// The projected value (before normalisation and clamping, so in the frame's
-/// own grey levels) of the 2×2 block behind half-resolution pixel (xh, yh);
-/// `None` outside the frame.
-pub fn block_value(frame: &Frame, p: &Projection, xh: usize, yh: usize) -> Option<f32> {
-    let (x, y) = (2 * xh, 2 * yh);
-    if x + 1 >= frame.width() || y + 1 >= frame.height() {
-        return None;
-    }
-    let bpp = frame.meta().format.bytes_per_pixel();
-    let order = channel_order(frame.meta().format);
-    let mut sum = 0.0;
-    for row in [frame.row(y), frame.row(y + 1)] {
-        for px in [&row[x * bpp..(x + 1) * bpp], &row[(x + 1) * bpp..(x + 2) * bpp]] {
-            sum += if bpp == 1 {
-                px[0] as f32 * (p.weights[0] + p.weights[1] + p.weights[2])
-            } else {
-                p.weights[0] * px[order[0]] as f32
-                    + p.weights[1] * px[order[1]] as f32
-                    + p.weights[2] * px[order[2]] as f32
-            };
+/// Reads the projected value (before normalisation and clamping, so in the
+/// frame's own grey levels) of the 2×2 block behind a half-resolution
+/// pixel: the weighted sum of its four pixels' channels over 4. The frame's
+/// layout and the weights are looked up once, at [`BlockSampler::new`], so
+/// that the detector's many point samples cost only the reads.
+pub struct BlockSampler<'a> {
+    data: &'a [u8],
+    stride: usize,
+    bpp: usize,
+    /// Weight of each byte of a pixel (one byte for gray, the weights'
+    /// sum), divided by 4.
+    k: [f32; 3],
+    /// Half-resolution size: blocks whose 2×2 pixels lie in the frame.
+    w_half: usize,
+    h_half: usize,
+}
+
+impl<'a> BlockSampler<'a> {
+    /// The sampler of `frame` projected with `p`.
+    pub fn new(frame: &Frame<'a>, p: &Projection) -> Self {
+        let bpp = frame.meta().format.bytes_per_pixel();
+        let mut k = [0f32; 3];
+        if bpp == 1 {
+            k[0] = (p.weights[0] + p.weights[1] + p.weights[2]) / 4.0;
+        } else {
+            for (ch, &pos) in channel_order(frame.meta().format).iter().enumerate() {
+                k[pos] = p.weights[ch] / 4.0;
+            }
+        }
+        BlockSampler {
+            data: frame.data(),
+            stride: frame.meta().stride as usize,
+            bpp,
+            k,
+            w_half: frame.width() / 2,
+            h_half: frame.height() / 2,
         }
     }
-    Some(sum / 4.0)
+
+    /// The block value at half-resolution pixel (`xh`, `yh`); `None` when
+    /// the block's last column or row is outside the frame.
+    #[inline]
+    pub fn at(&self, xh: usize, yh: usize) -> Option<f32> {
+        if xh >= self.w_half || yh >= self.h_half {
+            return None;
+        }
+        let (x, y) = (2 * xh, 2 * yh);
+        let (r0, r1) = (y * self.stride + x * self.bpp, (y + 1) * self.stride + x * self.bpp);
+        let b = self.bpp;
+        let sum = if b == 1 {
+            let d = self.data;
+            (d[r0] as f32 + d[r0 + 1] as f32 + d[r1] as f32 + d[r1 + 1] as f32) * self.k[0]
+        } else {
+            let (a, c) = (&self.data[r0..r0 + 2 * b], &self.data[r1..r1 + 2 * b]);
+            let mut sum = 0.0;
+            for (i, &k) in self.k.iter().enumerate() {
+                sum += k * (a[i] as f32 + a[b + i] as f32 + c[i] as f32 + c[b + i] as f32);
+            }
+            sum
+        };
+        Some(sum)
+    }
 }
 
 /// Index of R, G, B within a pixel of `format`.
@@ -361,6 +400,51 @@ mod tests {
         assert_eq!((d.width(), d.height()), (2, 1));
         // A flat frame maps to mid-grey.
         assert!(d.data().iter().all(|&v| v == 128), "{:?}", d.data());
+    }
+
+    #[test]
+    fn block_sampler_reads_the_weighted_mean_of_each_2x2_block() {
+        // Pixel (x, y) of a 5×3 frame holds channels (x, y, x + y) + 10·k;
+        // RGB, BGR (the same colours in the other byte order) and gray.
+        let p = Projection {
+            weights: [0.5, 0.3, 0.2],
+            mean: 0.0,
+            std: 1.0,
+        };
+        let colour = |x: usize, y: usize| [10 + x as u8, 20 + y as u8, 30 + (x + y) as u8];
+        let weighted = |c: [u8; 3]| 0.5 * c[0] as f32 + 0.3 * c[1] as f32 + 0.2 * c[2] as f32;
+        let (w, h) = (5usize, 3usize);
+        for format in [PixelFormat::Rgb8, PixelFormat::Bgr8, PixelFormat::Gray8] {
+            let mut data = Vec::new();
+            for y in 0..h {
+                for x in 0..w {
+                    let c = colour(x, y);
+                    match format {
+                        PixelFormat::Rgb8 => data.extend_from_slice(&c),
+                        PixelFormat::Bgr8 => data.extend_from_slice(&[c[2], c[1], c[0]]),
+                        PixelFormat::Gray8 => data.push(c[0]),
+                    }
+                }
+            }
+            let f = FrameBuf::from_vec(w as u32, h as u32, format, data).unwrap();
+            let view = f.view();
+            let s = BlockSampler::new(&view, &p);
+            for (xh, yh) in [(0usize, 0usize), (1, 0)] {
+                let mut want = 0.0;
+                for (x, y) in [(2 * xh, 0), (2 * xh + 1, 0), (2 * xh, 1), (2 * xh + 1, 1)] {
+                    want += match format {
+                        // Gray: the one channel times the weights' sum (1).
+                        PixelFormat::Gray8 => colour(x, y)[0] as f32,
+                        _ => weighted(colour(x, y)),
+                    } / 4.0;
+                }
+                let got = s.at(xh, yh).unwrap();
+                assert!((got - want).abs() < 1e-4, "{format:?} ({xh}, {yh}): {got} vs {want}");
+            }
+            // The odd last column and row have no full block.
+            assert_eq!(s.at(2, 0), None, "{format:?}");
+            assert_eq!(s.at(0, 1), None, "{format:?}");
+        }
     }
 
     #[test]
