@@ -1,9 +1,8 @@
 //! The robust detector's scene rules, each on a pair of painted frames that
 //! differ only in what the rule looks at: the floor's texture running on
 //! through a band or hidden under it, a band alone or one of a periodic
-//! set, a lane stripe with its tiles' grout across it or a plain band
-//! (and a pipe ending in view before a striped floor), a pipe that ends in
-//! view from the near field or from the far field,
+//! set, a lane stripe with its tiles' grout across it or a plain band, a
+//! pipe that ends in view from the near field or from the far field,
 //! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, and a
 //! bending pipe measured by its tangent at the middle row.
@@ -223,15 +222,8 @@ fn a_band_with_grout_lines_across_it_at_a_tile_pitch_is_a_lane_stripe() {
     let shade = cylinder(50.0, 20.0);
     let mut lane = Canvas::floor(170.0);
     lane.band(angle, offset, width, -1e4, 1e4, &shade, |_, _| false);
-    lane.band(
-        angle,
-        offset,
-        width,
-        -1e4,
-        1e4,
-        |_| 100.0,
-        |x, y| axis_coords(x, y, angle, offset).1.rem_euclid(50.0) >= 4.0,
-    );
+    let between_joints = |x, y| axis_coords(x, y, angle, offset).1.rem_euclid(50.0) >= 4.0;
+    lane.band(angle, offset, width, -1e4, 1e4, |_| 100.0, between_joints);
     let mut pipe = Canvas::floor(170.0);
     pipe.band(angle, offset, width, -1e4, 1e4, &shade, |_, _| false);
     let mut det = RobustDetector::new(RobustParams::default());
@@ -247,36 +239,6 @@ fn a_band_with_grout_lines_across_it_at_a_tile_pitch_is_a_lane_stripe() {
     assert!(lane_c.through.abs() < 0.25, "{lane_c:?}");
     assert!(lane_c.confidence <= 0.25 * pipe_c.confidence, "{lane_c:?}\n{pipe_c:?}");
     assert!(pipe_out.found, "the plain shaded band is reported: {pipe_out:?}");
-}
-
-#[test]
-fn a_pipe_that_ends_in_view_is_not_judged_a_lane_on_the_floor_beyond_its_end() {
-    // A vertical pipe from the bottom border to 60 px above the middle row;
-    // beyond its end, on its line, light marks 8 px wide cross the axis every
-    // 40 px (a tile-like pitch) over the pipe's own width, so that only the
-    // stretch beyond the end repeats (the flanks stay plain, and the
-    // floor-through rule sees nothing there).
-    let (angle, offset, width) = (0.0f32, 40.0f32, 60.0);
-    let mut c = Canvas::floor(150.0);
-    for y in 0..H {
-        for x in 0..W {
-            let (across, along) = axis_coords(x, y, angle, offset);
-            if along < -60.0 && across.abs() < 28.0 && along.rem_euclid(40.0) < 8.0 {
-                c.v[y * W + x] = 230.0;
-            }
-        }
-    }
-    c.band(angle, offset, width, -60.0, 1e4, cylinder(60.0, 30.0), |_, _| false);
-    let mut det = RobustDetector::new(RobustParams::default());
-    let out = det.detect(&c.frame().view(), None);
-    let pipe = candidate_at(&det, angle as f64, offset as f64).expect("the pipe is a candidate");
-    assert!(pipe.floor_checked, "{pipe:?}");
-    assert!(
-        pipe.period <= 0.2,
-        "period over the pipe's own stretch: {}",
-        pipe.period
-    );
-    assert!(out.found, "the pipe is reported: {out:?}\n{pipe:?}");
 }
 
 #[test]

@@ -308,6 +308,19 @@ impl Candidate {
         );
         ((a.sin(), -a.cos()), mid)
     }
+
+    /// The station `t` px along the axis (`axis` from [`Self::axis`]): its
+    /// point on the axis and where its cross line (across, to the right)
+    /// meets the left and the right edge line, px along the cross line.
+    fn station(&self, ((dx, dy), mid): ((f32, f32), (f32, f32)), t: f32) -> ((f32, f32), f32, f32) {
+        let p = (mid.0 + t * dx, mid.1 + t * dy);
+        let m = (-dy, dx);
+        (
+            p,
+            crossing(self.left.normal(), self.left.rho, p, m),
+            crossing(self.right.normal(), self.right.rho, p, m),
+        )
+    }
 }
 
 /// A line in the half-resolution plane: angle bin's normal and ρ.
@@ -1137,10 +1150,8 @@ impl Pass {
     /// even where the turbid floor beside it hides them; a pipe's interior
     /// (shading, growth, snow) does not repeat.
     ///
-    /// Rules: along the axis, every 1 px (half resolution) inside the frame
-    /// over the rows of the band's good run (`good_rows`; the whole axis
-    /// when it runs within about 12° of the horizontal), the mean of the
-    /// frame's own grey levels in the pass's projection
+    /// Rules: along the axis, every 1 px (half resolution) inside the frame,
+    /// the mean of the frame's own grey levels in the pass's projection
     /// (unclamped: the normalised plane clips a dark lane flat) at 5 points
     /// over 20–80 % of the width. The profile is band-passed: its running
     /// mean over ±[`PERIOD_SMOOTH`] steps less its running mean over
@@ -1158,22 +1169,16 @@ impl Pass {
         const MAX_STEPS: usize = 512;
         let (w, h) = (self.proj.width(), self.proj.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let ((dx, dy), mid) = c.axis();
-        let m = (-dy, dx);
-        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let axis = c.axis();
+        let m = (-axis.0 .1, axis.0 .0);
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let raw_at = |x: f32, y: f32| raw.at(cx, cy, x, y);
-        let (t0, t1) = good_span(c, reach);
         let mut profile = [0f32; MAX_STEPS];
         let mut n = 0;
-        let mut t = t0;
-        'stations: while t <= t1 && n < MAX_STEPS {
-            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+        let mut t = -reach;
+        'stations: while t <= reach && n < MAX_STEPS {
+            let ((px, py), ul, ur) = c.station(axis, t);
             t += 1.0;
-            let (ul, ur) = (
-                crossing(nl, c.left.rho, (px, py), m),
-                crossing(nr, c.right.rho, (px, py), m),
-            );
             let width = ur - ul;
             if width <= 2.0 {
                 continue;
@@ -1260,9 +1265,8 @@ impl Pass {
         const MAX_STEPS: usize = 512;
         let img = &self.proj;
         let (w, h) = (img.width(), img.height());
-        let ((dx, dy), mid) = c.axis();
-        let m = (-dy, dx);
-        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let axis = c.axis();
+        let m = (-axis.0 .1, axis.0 .0);
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let mut inner = [0f32; MAX_STEPS];
         let mut outer_l = [0f32; MAX_STEPS];
@@ -1270,12 +1274,8 @@ impl Pass {
         let mut n = 0;
         let mut t = -reach;
         while t <= reach && n < MAX_STEPS {
-            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+            let ((px, py), ul, ur) = c.station(axis, t);
             t += THROUGH_STEP;
-            let (ul, ur) = (
-                crossing(nl, c.left.rho, (px, py), m),
-                crossing(nr, c.right.rho, (px, py), m),
-            );
             let width = ur - ul;
             if width <= 2.0 {
                 continue;
@@ -2171,22 +2171,6 @@ fn pair_width(left: &LineHalf, right: &LineHalf) -> f32 {
     let pl = (l.0 * left.rho * nx + l.1 * left.rho * ny) / (l.0 * nx + l.1 * ny).max(1e-3);
     let pr = (r.0 * right.rho * nx + r.1 * right.rho * ny) / (r.0 * nx + r.1 * ny).max(1e-3);
     pr - pl
-}
-
-/// The stretch of the axis of `c` (distances `t` along it from its
-/// midpoint, within ±`reach`) where the band verified: between the rows of
-/// its good run (`good_rows`), so that a pipe that ends in view is not
-/// judged on the floor beyond its end; the whole ±`reach` for a pair within
-/// about 12° of the horizontal (its rows say little of where it runs) or
-/// without a good run.
-fn good_span(c: &Candidate, reach: f32) -> (f32, f32) {
-    let ((_, dy), mid) = c.axis();
-    let [top, bottom] = c.good_rows;
-    if dy.abs() < 0.2 || bottom <= top {
-        return (-reach, reach);
-    }
-    let (a, b) = ((top - mid.1) / dy, (bottom - mid.1) / dy);
-    (a.min(b).max(-reach), a.max(b).min(reach))
 }
 
 /// The value of `img` at the pixel nearest the centred position (x, y),
