@@ -309,17 +309,16 @@ impl Candidate {
         ((a.sin(), -a.cos()), mid)
     }
 
-    /// The station `t` px along the axis (`axis` from [`Self::axis`]): its
-    /// point on the axis and where its cross line (across, to the right)
-    /// meets the left and the right edge line, px along the cross line.
-    fn station(&self, ((dx, dy), mid): ((f32, f32), (f32, f32)), t: f32) -> ((f32, f32), f32, f32) {
-        let p = (mid.0 + t * dx, mid.1 + t * dy);
-        let m = (-dy, dx);
-        (
-            p,
-            crossing(self.left.normal(), self.left.rho, p, m),
-            crossing(self.right.normal(), self.right.rho, p, m),
-        )
+    /// The pair's stations along its axis (see [`Stations::at`]), with the
+    /// axis and the edges' normals worked out once.
+    fn stations(&self) -> Stations {
+        let (up, mid) = self.axis();
+        Stations {
+            up,
+            mid,
+            left: (self.left.normal(), self.left.rho),
+            right: (self.right.normal(), self.right.rho),
+        }
     }
 }
 
@@ -336,6 +335,37 @@ impl LineHalf {
     fn normal(&self) -> (f32, f32) {
         let a = self.angle.to_radians();
         (a.cos(), a.sin())
+    }
+}
+
+/// A pair's axis (unit direction up it and its midpoint, as
+/// [`Candidate::axis`]) and its two edge lines (unit normal and ρ), for
+/// walking stations along the axis.
+#[derive(Clone, Copy, Debug)]
+struct Stations {
+    up: (f32, f32),
+    mid: (f32, f32),
+    left: ((f32, f32), f32),
+    right: ((f32, f32), f32),
+}
+
+impl Stations {
+    /// The direction across the axis, to the right.
+    fn across(&self) -> (f32, f32) {
+        (-self.up.1, self.up.0)
+    }
+
+    /// The station `t` px up the axis: its point on the axis and where its
+    /// cross line meets the left and the right edge line, px along
+    /// [`Self::across`].
+    fn at(&self, t: f32) -> ((f32, f32), f32, f32) {
+        let p = (self.mid.0 + t * self.up.0, self.mid.1 + t * self.up.1);
+        let m = self.across();
+        (
+            p,
+            crossing(self.left.0, self.left.1, p, m),
+            crossing(self.right.0, self.right.1, p, m),
+        )
     }
 }
 
@@ -1169,15 +1199,15 @@ impl Pass {
         const MAX_STEPS: usize = 512;
         let (w, h) = (self.proj.width(), self.proj.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let axis = c.axis();
-        let m = (-axis.0 .1, axis.0 .0);
+        let stations = c.stations();
+        let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let raw_at = |x: f32, y: f32| raw.at(cx, cy, x, y);
         let mut profile = [0f32; MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;
         'stations: while t <= reach && n < MAX_STEPS {
-            let ((px, py), ul, ur) = c.station(axis, t);
+            let ((px, py), ul, ur) = stations.at(t);
             t += 1.0;
             let width = ur - ul;
             if width <= 2.0 {
@@ -1265,8 +1295,8 @@ impl Pass {
         const MAX_STEPS: usize = 512;
         let img = &self.proj;
         let (w, h) = (img.width(), img.height());
-        let axis = c.axis();
-        let m = (-axis.0 .1, axis.0 .0);
+        let stations = c.stations();
+        let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let mut inner = [0f32; MAX_STEPS];
         let mut outer_l = [0f32; MAX_STEPS];
@@ -1274,7 +1304,7 @@ impl Pass {
         let mut n = 0;
         let mut t = -reach;
         while t <= reach && n < MAX_STEPS {
-            let ((px, py), ul, ur) = c.station(axis, t);
+            let ((px, py), ul, ur) = stations.at(t);
             t += THROUGH_STEP;
             let width = ur - ul;
             if width <= 2.0 {
