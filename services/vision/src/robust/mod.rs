@@ -596,7 +596,8 @@ fn width_range(p: &RobustParams, w_half: usize) -> (f32, f32) {
     (p.min_width * w_half as f32, p.max_width * w_half as f32)
 }
 
-/// The frame and a pass's projection, for sampling unclamped values.
+/// The frame's own grey levels in a pass's projection (unclamped), for
+/// sampling.
 struct Raw<'a> {
     blocks: project::BlockSampler<'a>,
 }
@@ -1187,14 +1188,15 @@ impl Pass {
     /// mean over ±[`PERIOD_SMOOTH`] steps less its running mean over
     /// ±[`PERIOD_DETREND`] (keeps grout lines blurred by the water, drops
     /// single snow specks and the illumination's drift). The result is the
-    /// largest, over lags L in [`PERIOD_LAGS`] (the generator's and common
-    /// pools' tile pitches), of the smaller of the profile's normalised
-    /// autocorrelations at L and 2L (a periodic comb keeps both; texture
-    /// correlated over a few steps keeps neither); 0 when fewer than
-    /// [`PERIOD_MIN_STATIONS`] stations fall inside the frame, when 2L
-    /// leaves fewer than 32 overlapping steps, or when the band-passed
-    /// profile's RMS is under [`PERIOD_MIN_RMS`] grey levels (a smooth
-    /// interior's residual is noise and quantisation, whatever its shape).
+    /// largest, over lags L in [`PERIOD_LAGS`] (tile pitches of 24–96 px in
+    /// the frame; the generator's are 30–90 px), of the smaller of the
+    /// profile's normalised autocorrelations at L and 2L (a periodic comb
+    /// keeps both; texture correlated over a few steps keeps neither); 0
+    /// when fewer than [`PERIOD_MIN_STATIONS`] stations fall inside the
+    /// frame, when 2L leaves fewer than 32 overlapping steps, or when the
+    /// band-passed profile's RMS is under [`PERIOD_MIN_RMS`] grey levels (a
+    /// smooth interior's residual is noise and quantisation, whatever its
+    /// shape).
     fn interior_period(&self, raw: &Raw, c: &Candidate) -> f32 {
         const MAX_STEPS: usize = 512;
         let (w, h) = (self.proj.width(), self.proj.height());
@@ -1245,8 +1247,9 @@ impl Pass {
         if rms < PERIOD_MIN_RMS {
             return 0.0;
         }
-        // Normalised autocorrelation at each lag from L to 2L (sums of
-        // squares by prefix sums, products in 8 lanes so they vectorise).
+        // Normalised autocorrelation at every lag from the shortest L to
+        // twice the longest (sums of squares by prefix sums, products in 8
+        // lanes so they vectorise).
         let mut squares = [0f32; MAX_STEPS + 1];
         for k in 0..n {
             squares[k + 1] = squares[k] + band[k] * band[k];
