@@ -963,8 +963,9 @@ impl Pass {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
-        let ((dx, dy), mid) = c.axis();
-        let (nl, nr) = (c.left.normal(), c.right.normal());
+        let stations = c.stations();
+        // The direction across the axis, the same at every station.
+        let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
         let sample = |x: f32, y: f32| sample_centred(img, cx, cy, x, y);
         let raw_at = |x: f32, y: f32| raw.at(cx, cy, x, y);
@@ -986,13 +987,9 @@ impl Pass {
         let mut profiled = 0usize;
         for (s, station_width) in widths.iter_mut().enumerate() {
             let t = -reach + (s as f32 + 0.5) * (2.0 * reach / STATIONS as f32);
-            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
-            // Where the station's cross-line p + u·m meets each edge line n·x = ρ.
-            let m = (-dy, dx);
-            let (ul, ur) = (
-                crossing(nl, c.left.rho, (px, py), m),
-                crossing(nr, c.right.rho, (px, py), m),
-            );
+            // The station's point and where its cross-line p + u·m meets
+            // each edge line.
+            let ((px, py), ul, ur) = stations.at(t);
             let width = ur - ul;
             if width <= 1.0 {
                 continue;
@@ -1095,7 +1092,9 @@ impl Pass {
         // stations (a pipe buried over half its length still shows).
         c.good_rows = match best_run {
             Some((a, b)) => {
-                let y_at = |st: usize, half: f32| mid.1 + (-reach + (st as f32 + 0.5 + half) * spacing) * dy;
+                let y_at = |st: usize, half: f32| {
+                    stations.mid.1 + (-reach + (st as f32 + 0.5 + half) * spacing) * stations.up.1
+                };
                 let (ya, yb) = (y_at(a, -0.5), y_at(b, 0.5));
                 [ya.min(yb), ya.max(yb)]
             }
@@ -1476,10 +1475,14 @@ impl Pass {
     fn strip_level(&self, outer: &Candidate, inner: &Candidate, right_strip: bool) -> Option<f32> {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
-        let ((dx, dy), mid) = outer.axis();
-        let m = (-dy, dx);
+        // The outer band's stations, crossed with the inner band's edges.
+        let stations = Stations {
+            left: (inner.left.normal(), inner.left.rho),
+            right: (inner.right.normal(), inner.right.rho),
+            ..outer.stations()
+        };
+        let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let (inner_l, inner_r) = (inner.left.normal(), inner.right.normal());
         let outer_n = if right_strip {
             (outer.right.normal(), outer.right.rho)
         } else {
@@ -1489,12 +1492,8 @@ impl Pass {
         let mut n = 0usize;
         let mut t = -reach;
         while t <= reach {
-            let (px, py) = (mid.0 + t * dx, mid.1 + t * dy);
+            let ((px, py), il, ir) = stations.at(t);
             t += THROUGH_STEP;
-            let (il, ir) = (
-                crossing(inner_l, inner.left.rho, (px, py), m),
-                crossing(inner_r, inner.right.rho, (px, py), m),
-            );
             // The strip runs from the inner band's edge to the outer's; `dir`
             // points from the inner band out across the strip.
             let to = crossing(outer_n.0, outer_n.1, (px, py), m);
