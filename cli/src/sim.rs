@@ -107,7 +107,8 @@ pub fn run(args: &SimArgs) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
     let mut reports: Vec<RunReport> = Vec::new();
-    for sc in &scenarios {
+    let mut interrupted = None;
+    for (i, sc) in scenarios.iter().enumerate() {
         let duration = args.duration.unwrap_or(sc.duration_s);
         let bar = progress_bar(&sc.name, duration);
         let mut progress = |t: f64, d: f64| {
@@ -156,6 +157,9 @@ pub fn run(args: &SimArgs) -> Result<(), String> {
                 // Nothing asked to keep the stages' config and logs.
                 let _ = std::fs::remove_dir_all(&work_dir);
             }
+            if r.live.interrupted {
+                interrupted = Some(i);
+            }
             let j = r.to_json();
             (r.run, j)
         };
@@ -169,9 +173,20 @@ pub fn run(args: &SimArgs) -> Result<(), String> {
             write_outputs(dir, sc, &report.trace)?;
         }
         reports.push(report);
+        if interrupted.is_some() {
+            // A termination request stops the whole run, not one scenario.
+            break;
+        }
     }
     if !args.json {
         print!("{}", format_table(&reports));
     }
-    Ok(())
+    match interrupted {
+        Some(i) => Err(format!(
+            "interrupted during scenario {}; {} later scenario(s) not run",
+            scenarios[i].name,
+            scenarios.len() - i - 1
+        )),
+        None => Ok(()),
+    }
 }

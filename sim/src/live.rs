@@ -159,6 +159,9 @@ pub struct LiveStats {
     pub loop_ms_p50: f64,
     /// 99th percentile of the same.
     pub loop_ms_p99: f64,
+    /// The run was stopped by a termination request (Ctrl-C, SIGTERM)
+    /// before its end; the figures cover the frames so far.
+    pub interrupted: bool,
 }
 
 /// A multi-process run's report: the figures and the run's own counters.
@@ -544,7 +547,14 @@ pub fn run_live(
         if fleet.all_up() {
             break;
         }
-        if Instant::now() >= up_by || node.wait(Duration::from_millis(10)).is_err() {
+        if node.wait(Duration::from_millis(10)).is_err() {
+            return Err(format!(
+                "interrupted while the stages came up ({}); their logs are in {}",
+                fleet.status_line(),
+                sup.log_dir.display()
+            ));
+        }
+        if Instant::now() >= up_by {
             return Err(format!(
                 "the stages did not come up within {:.0} s ({}); their logs are in {}",
                 opts.startup_timeout.as_secs_f64(),
@@ -715,6 +725,7 @@ pub fn run_live(
     flight.loop_ms.sort_by(f64::total_cmp);
     stats.loop_ms_p50 = percentile(&flight.loop_ms, 0.5);
     stats.loop_ms_p99 = percentile(&flight.loop_ms, 0.99);
+    stats.interrupted = interrupted;
     if interrupted {
         let _ = writeln!(log, "pipetrack sim: interrupted; the figures cover the frames so far");
     }

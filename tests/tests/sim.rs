@@ -101,3 +101,78 @@ fn pool_with_a_cross_current_is_followed_to_the_end() {
     );
     assert_eq!(r.run.lost_events, 0);
 }
+
+/// Ctrl-C (SIGINT) on `pipetrack sim` with two scenarios stops the whole
+/// run: the first scenario's figures so far are printed, the second never
+/// starts, and the exit status says the run did not finish.
+#[test]
+fn a_termination_request_stops_the_whole_run() {
+    use std::process::{Command, Stdio};
+    use std::time::Instant;
+
+    /// Kills the simulator if the test fails before it exits (its stages
+    /// follow it: they run with `PR_SET_PDEATHSIG`).
+    struct KillOnDrop(std::process::Child);
+    impl Drop for KillOnDrop {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+
+    let scenarios = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/scenarios");
+    let out = std::env::temp_dir().join(format!("pipetrack-simint-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let bin = pipetrack_tests::stage_bin_dir();
+    let child = Command::new(bin.join("pipetrack"))
+        .arg("sim")
+        .arg("--scenario")
+        .arg(scenarios.join("pool-straight.toml"))
+        .arg(scenarios.join("pool-current.toml"))
+        .arg("--bin-dir")
+        .arg(bin)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start pipetrack sim");
+    let mut sim = KillOnDrop(child);
+    // Wait until the first scenario's stages are running, then interrupt.
+    let started = Instant::now();
+    let logs = out.join("pool-straight-stages").join("logs");
+    while !logs.is_dir() && started.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    // SAFETY: kill(2) on the child's own pid.
+    assert_eq!(unsafe { libc::kill(sim.0.id() as libc::pid_t, libc::SIGINT) }, 0);
+    let asked = Instant::now();
+    let status = loop {
+        if let Some(s) = sim.0.try_wait().expect("wait for pipetrack sim") {
+            break s;
+        }
+        assert!(
+            asked.elapsed() < Duration::from_secs(20),
+            "pipetrack sim still running 20 s after SIGINT"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut stdout = String::new();
+    let mut stderr = String::new();
+    use std::io::Read;
+    let _ = sim.0.stdout.take().map(|mut s| s.read_to_string(&mut stdout));
+    let _ = sim.0.stderr.take().map(|mut s| s.read_to_string(&mut stderr));
+    let second_started = out.join("pool-current-stages").exists();
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(!status.success(), "exit status {status:?}\n{stderr}");
+    assert!(
+        stderr.contains("interrupted during scenario pool-straight; 1 later scenario(s) not run"),
+        "{stderr}"
+    );
+    assert!(
+        stdout.contains("pool-straight"),
+        "no row for the interrupted scenario:\n{stdout}"
+    );
+    assert!(!stdout.contains("pool-current") && !second_started, "{stdout}");
+}
