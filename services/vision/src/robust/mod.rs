@@ -49,6 +49,12 @@
 //!    refitted on the points near the middle row, and the pipe is measured
 //!    by their tangents where they cross it. The convention's angle, offset
 //!    and width are measured at full resolution.
+//! 7. **Between the passes**: steps 1–6 run on two colour projections, and
+//!    each pass's winner is ranked by its score plus the best score the
+//!    other pass gave a candidate on the same two edges
+//!    ([`RobustParams::cross_support`]). The better is measured; if it
+//!    measures narrower than [`RobustParams::min_width`] at the middle row,
+//!    the other pass's winner, if reportable, is measured instead.
 //!
 //! A search hint from the tracker (expected angle and offset with windows)
 //! makes the candidates inside the window win when they verify; otherwise the
@@ -162,6 +168,14 @@ pub struct RobustParams {
     pub stair_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
+    /// Weight of the other pass's view when the two passes' winners are
+    /// compared: each winner is ranked by its score plus this times the
+    /// best score among the other pass's verified candidates on the same
+    /// two edges (within [`CROSS_ANGLE_DEG`] and [`CROSS_RHO_PX`]). A band
+    /// that both colour projections show is more likely the pipe than one
+    /// that only one of them shows (a cylinder's shaded half, a lane beside
+    /// the pipe). 0 compares the winners by their own scores.
+    pub cross_support: f32,
     /// Rows around the middle row used to refine the edges, as a fraction of
     /// the frame height (each side).
     pub refine_band: f32,
@@ -210,6 +224,7 @@ impl Default for RobustParams {
             stair: (0.15, 0.65),
             stair_penalty: 0.3,
             min_confidence: 0.45,
+            cross_support: 1.0,
             refine_band: 0.21,
             walk_band: 0.06,
             fit_bends: true,
@@ -373,8 +388,9 @@ impl Stations {
 ///
 /// It runs the whole search on up to two projections of the frame (the first
 /// and second principal colour directions, see [`project`]) and keeps the
-/// better pipe: a pipe that differs from the bed in hue more than in
-/// brightness shows in the second.
+/// better pipe, each pass's winner counted with the other pass's view of it
+/// (module doc, step 7): a pipe that differs from the bed in hue more than
+/// in brightness shows in the second.
 #[derive(Debug, Default)]
 pub struct RobustDetector {
     params: RobustParams,
@@ -528,40 +544,49 @@ impl RobustDetector {
             _ => [Some(search(first, &projections[0])), None],
         };
         // Stage times are summed over the passes (CPU time; with two
-        // threads the wall time is shorter). The better candidate wins; on a
-        // tie the first pass.
-        let mut best: Option<(usize, Candidate)> = None;
+        // threads the wall time is shorter). The passes' winners are tried
+        // best first, the other pass's view of each counted
+        // (`cross_support`); on a tie the first pass.
+        let mut winners: [Option<(Candidate, (bool, f32))>; 2] = [None, None];
         for (k, (found, timings)) in results.into_iter().flatten().enumerate() {
             for stage in Stage::ALL {
                 det.timings.add(stage, timings.us[stage as usize]);
             }
             if let Some(c) = found {
-                let better = match &best {
-                    None => true,
-                    Some((_, b)) => rank(&c, &self.params) > rank(b, &self.params),
+                let support = if self.used == 2 {
+                    self.passes[1 - k].support_for(&c)
+                } else {
+                    0.0
                 };
-                if better {
-                    best = Some((k, c));
-                }
+                winners[k] = Some((c, rank(&c, support, &self.params)));
             }
         }
+        let order = match &winners {
+            [Some(a), Some(b)] if b.1 > a.1 => [1, 0],
+            _ => [0, 1],
+        };
         let mut laps = Laps::start();
-        if let Some((k, c)) = best {
-            self.chosen = k;
-            if c.confidence >= self.params.min_confidence {
-                self.passes[k].finish(&self.params, &c, frame.width(), frame.height(), &mut det);
-                // The pair's width range applies to the measurement too: a
-                // pair that verified at a plausible width somewhere but
-                // measures narrower at the middle row is a rope or a thin
-                // line there, not a pipe.
-                if det.width_px < self.params.min_width * frame.width() as f32 {
-                    det.found = false;
-                    det.edges = Default::default();
-                    (det.angle_deg, det.offset_px, det.width_px) = (0.0, 0.0, 0.0);
+        let tried = order.into_iter().filter_map(|k| winners[k].map(|(c, _)| (k, c)));
+        for (i, (k, c)) in tried.enumerate() {
+            if c.confidence < self.params.min_confidence {
+                if i == 0 {
+                    self.chosen = k;
+                    det.confidence = c.confidence;
                 }
-            } else {
-                det.confidence = c.confidence;
+                break;
             }
+            self.chosen = k;
+            self.passes[k].finish(&self.params, &c, frame.width(), frame.height(), &mut det);
+            // The pair's width range applies to the measurement too: a pair
+            // that verified at a plausible width somewhere but measures
+            // narrower at the middle row is a rope or a thin line there, not
+            // a pipe; the other pass's winner, if reportable, is tried next.
+            if det.width_px >= self.params.min_width * frame.width() as f32 {
+                break;
+            }
+            det.found = false;
+            det.edges = Default::default();
+            (det.angle_deg, det.offset_px, det.width_px) = (0.0, 0.0, 0.0);
         }
         laps.lap(Stage::Pick);
         det.timings.add(Stage::Pick, laps.timings.us[Stage::Pick as usize]);
@@ -616,11 +641,33 @@ impl Raw<'_> {
 
 /// Orders candidates from different passes: a passing candidate before a
 /// failing one, then by score.
-fn rank(c: &Candidate, params: &RobustParams) -> (bool, f32) {
-    (c.confidence >= params.min_confidence, c.score)
+/// How a pass's winner is compared with the other pass's: reportable first,
+/// then by its score plus `cross_support` times the other pass's `support`
+/// for it (see [`Pass::support_for`]).
+fn rank(c: &Candidate, support: f32, params: &RobustParams) -> (bool, f32) {
+    (
+        c.confidence >= params.min_confidence,
+        c.score + params.cross_support * support,
+    )
 }
 
 impl Pass {
+    /// The best score among this pass's verified candidates on the same two
+    /// edges as `c` (each within [`CROSS_ANGLE_DEG`] and [`CROSS_RHO_PX`]),
+    /// 0 when there is none. The polarity is not compared: the two
+    /// projections may see the pipe with opposite signs.
+    fn support_for(&self, c: &Candidate) -> f32 {
+        let same = |x: &LineHalf, y: &LineHalf| {
+            geometry::angle_diff_deg(x.angle as f64, y.angle as f64).abs() < CROSS_ANGLE_DEG as f64
+                && (x.rho - y.rho).abs() < CROSS_RHO_PX
+        };
+        self.candidates[..self.verified]
+            .iter()
+            .filter(|d| same(&d.left, &c.left) && same(&d.right, &c.right))
+            .map(|d| d.score)
+            .fold(0.0, f32::max)
+    }
+
     /// [`search`](Self::search) with its own stage times.
     fn run(
         &mut self,
@@ -1979,6 +2026,11 @@ struct WalkedAxis {
 
 /// Step of the walk along a bending pipe (`Pass::walk_band`), half-resolution pixels.
 const WALK_STEP: f32 = 3.0;
+/// Two candidates of different passes lie on the same edges when each edge
+/// of one is within this angle (degrees) and this distance (px, half
+/// resolution) of the other's.
+pub const CROSS_ANGLE_DEG: f32 = 3.0;
+pub const CROSS_RHO_PX: f32 = 4.0;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
 /// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
@@ -2348,6 +2400,62 @@ mod tests {
             w - 1
         };
         mag[i] >= thresh && mag[i] > mag[i - off] && mag[i] >= mag[i + off]
+    }
+
+    fn band(left: (f32, f32), right: (f32, f32), sign: f32, score: f32, confidence: f32) -> Candidate {
+        Candidate {
+            left: LineHalf {
+                angle: left.0,
+                rho: left.1,
+            },
+            right: LineHalf {
+                angle: right.0,
+                rho: right.1,
+            },
+            sign,
+            score,
+            confidence,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn support_is_the_best_score_on_the_same_two_edges_of_either_sign() {
+        let pass = Pass {
+            candidates: vec![
+                // Same edges, opposite sign, within the tolerances: counts.
+                band((11.0, -20.0), (12.5, 23.5), -1.0, 7.0, 0.6),
+                band((10.0, -21.0), (10.0, 20.0), 1.0, 5.0, 0.6),
+                // One edge shared only (a half of the band): does not count.
+                band((10.0, -20.0), (10.0, 2.0), 1.0, 30.0, 0.9),
+                // Beyond the angle tolerance on one edge: does not count.
+                band((10.0, -20.0), (10.0 + CROSS_ANGLE_DEG, 20.0), 1.0, 40.0, 0.9),
+                // The same edges but not verified (past `verified`): does not count.
+                band((10.0, -20.0), (10.0, 20.0), 1.0, 50.0, 0.9),
+            ],
+            verified: 4,
+            ..Default::default()
+        };
+        let c = band((10.0, -20.0), (10.0, 20.0), 1.0, 20.0, 0.8);
+        assert_eq!(pass.support_for(&c), 7.0);
+        let elsewhere = band((-40.0, 60.0), (-40.0, 90.0), 1.0, 20.0, 0.8);
+        assert_eq!(pass.support_for(&elsewhere), 0.0);
+    }
+
+    #[test]
+    fn rank_puts_reportable_first_then_score_plus_weighted_support() {
+        let p = RobustParams::default();
+        let strong_alone = band((0.0, -10.0), (0.0, 10.0), 1.0, 40.0, 0.9);
+        let seen_twice = band((0.0, -10.0), (0.0, 10.0), 1.0, 30.0, 0.9);
+        assert!(rank(&seen_twice, 15.0, &p) > rank(&strong_alone, 0.0, &p));
+        assert!(rank(&seen_twice, 5.0, &p) < rank(&strong_alone, 0.0, &p));
+        let unsure = band((0.0, -10.0), (0.0, 10.0), 1.0, 90.0, p.min_confidence - 0.01);
+        assert!(rank(&unsure, 90.0, &p) < rank(&seen_twice, 0.0, &p));
+        let off = RobustParams {
+            cross_support: 0.0,
+            ..p.clone()
+        };
+        assert!(rank(&seen_twice, 15.0, &off) < rank(&strong_alone, 0.0, &off));
     }
 
     #[test]
