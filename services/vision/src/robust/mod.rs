@@ -639,8 +639,6 @@ impl Raw<'_> {
     }
 }
 
-/// Orders candidates from different passes: a passing candidate before a
-/// failing one, then by score.
 /// How a pass's winner is compared with the other pass's: reportable first,
 /// then by its score plus `cross_support` times the other pass's `support`
 /// for it (see [`Pass::support_for`]).
@@ -2027,9 +2025,10 @@ struct WalkedAxis {
 /// Step of the walk along a bending pipe (`Pass::walk_band`), half-resolution pixels.
 const WALK_STEP: f32 = 3.0;
 /// Two candidates of different passes lie on the same edges when each edge
-/// of one is within this angle (degrees) and this distance (px, half
-/// resolution) of the other's.
+/// of one is within this angle (degrees) and [`CROSS_RHO_PX`] of the
+/// other's ([`RobustParams::cross_support`]).
 pub const CROSS_ANGLE_DEG: f32 = 3.0;
+/// The distance part of that rule, px at half resolution.
 pub const CROSS_RHO_PX: f32 = 4.0;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
