@@ -351,6 +351,13 @@ impl LineHalf {
         let a = self.angle.to_radians();
         (a.cos(), a.sin())
     }
+
+    /// Whether `other` lies within `max_deg` of this line's angle (modulo
+    /// 180°) and `max_rho` px of its ρ, both strictly.
+    fn near(&self, other: &LineHalf, max_deg: f64, max_rho: f32) -> bool {
+        geometry::angle_diff_deg(self.angle as f64, other.angle as f64).abs() < max_deg
+            && (self.rho - other.rho).abs() < max_rho
+    }
 }
 
 /// A pair's axis (unit direction up it and its midpoint, as
@@ -655,10 +662,7 @@ impl Pass {
     /// 0 when there is none. The polarity is not compared: the two
     /// projections may see the pipe with opposite signs.
     fn support_for(&self, c: &Candidate) -> f32 {
-        let same = |x: &LineHalf, y: &LineHalf| {
-            geometry::angle_diff_deg(x.angle as f64, y.angle as f64).abs() < CROSS_ANGLE_DEG as f64
-                && (x.rho - y.rho).abs() < CROSS_RHO_PX
-        };
+        let same = |x: &LineHalf, y: &LineHalf| x.near(y, CROSS_ANGLE_DEG as f64, CROSS_RHO_PX);
         self.candidates[..self.verified]
             .iter()
             .filter(|d| same(&d.left, &c.left) && same(&d.right, &c.right))
@@ -2301,10 +2305,7 @@ fn mean_angle(a: f32, b: f32) -> f32 {
 
 /// Two candidates share an edge or their interiors overlap.
 fn overlaps(a: &Candidate, b: &Candidate) -> bool {
-    let near = |x: &LineHalf, y: &LineHalf| {
-        geometry::angle_diff_deg(x.angle as f64, y.angle as f64).abs() < 6.0 && (x.rho - y.rho).abs() < 4.0
-    };
-    near(&a.left, &b.left) || near(&a.right, &b.right) || {
+    a.left.near(&b.left, 6.0, 4.0) || a.right.near(&b.right, 6.0, 4.0) || {
         geometry::angle_diff_deg(a.left.angle as f64, b.left.angle as f64).abs() < 10.0
             && a.left.rho < b.right.rho
             && b.left.rho < a.right.rho
