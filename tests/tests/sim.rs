@@ -110,13 +110,18 @@ fn a_termination_request_stops_the_whole_run() {
     use std::process::{Command, Stdio};
     use std::time::Instant;
 
-    /// Kills the simulator if the test fails before it exits (its stages
-    /// follow it: they run with `PR_SET_PDEATHSIG`).
-    struct KillOnDrop(std::process::Child);
-    impl Drop for KillOnDrop {
+    /// The running simulator and its output directory: on drop, also when
+    /// the test fails, the simulator is killed (its stages follow it: they
+    /// run with `PR_SET_PDEATHSIG`) and the directory removed.
+    struct Run {
+        child: std::process::Child,
+        out: std::path::PathBuf,
+    }
+    impl Drop for Run {
         fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+            let _ = std::fs::remove_dir_all(&self.out);
         }
     }
 
@@ -137,7 +142,10 @@ fn a_termination_request_stops_the_whole_run() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start pipetrack sim");
-    let mut sim = KillOnDrop(child);
+    let mut sim = Run {
+        child,
+        out: out.clone(),
+    };
     // Wait until the first scenario's stages are running, then interrupt.
     let started = Instant::now();
     let logs = out.join("pool-straight-stages").join("logs");
@@ -146,10 +154,10 @@ fn a_termination_request_stops_the_whole_run() {
     }
     std::thread::sleep(Duration::from_secs(2));
     // SAFETY: kill(2) on the child's own pid.
-    assert_eq!(unsafe { libc::kill(sim.0.id() as libc::pid_t, libc::SIGINT) }, 0);
+    assert_eq!(unsafe { libc::kill(sim.child.id() as libc::pid_t, libc::SIGINT) }, 0);
     let asked = Instant::now();
     let status = loop {
-        if let Some(s) = sim.0.try_wait().expect("wait for pipetrack sim") {
+        if let Some(s) = sim.child.try_wait().expect("wait for pipetrack sim") {
             break s;
         }
         assert!(
@@ -161,10 +169,9 @@ fn a_termination_request_stops_the_whole_run() {
     let mut stdout = String::new();
     let mut stderr = String::new();
     use std::io::Read;
-    let _ = sim.0.stdout.take().map(|mut s| s.read_to_string(&mut stdout));
-    let _ = sim.0.stderr.take().map(|mut s| s.read_to_string(&mut stderr));
+    let _ = sim.child.stdout.take().map(|mut s| s.read_to_string(&mut stdout));
+    let _ = sim.child.stderr.take().map(|mut s| s.read_to_string(&mut stderr));
     let second_started = out.join("pool-current-stages").exists();
-    let _ = std::fs::remove_dir_all(&out);
     assert!(!status.success(), "exit status {status:?}\n{stderr}");
     assert!(
         stderr.contains("interrupted during scenario pool-straight; 1 later scenario(s) not run"),
