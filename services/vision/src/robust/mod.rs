@@ -243,6 +243,8 @@ pub struct Candidate {
     pub sign: f32,
     /// Votes of the weaker edge.
     pub votes: u32,
+    /// Votes of the stronger edge.
+    pub votes_strong: u32,
     /// Fraction of valid stations where the interior differs from both sides.
     pub good_fraction: f32,
     /// Median of the smaller interior-vs-side contrast, grey levels.
@@ -839,14 +841,17 @@ impl Pass {
                     right,
                     sign,
                     votes: a.votes.min(b.votes),
+                    votes_strong: a.votes.max(b.votes),
                     in_hint,
                     ..Default::default()
                 });
             }
         }
-        // Verify the strongest pairs (and every hinted one among the strongest few dozen).
-        self.candidates
-            .sort_unstable_by(|x, y| y.in_hint.cmp(&x.in_hint).then(y.votes.cmp(&x.votes)));
+        // Verify the strongest pairs (and every hinted one among the
+        // strongest few dozen): hinted first, then by the weaker edge's
+        // votes, then by the stronger edge's, then by the lines themselves
+        // (see `candidate_order`).
+        self.candidates.sort_unstable_by(candidate_order);
         let n = self.candidates.len().min(params.max_verified);
         self.verified = n;
         self.refined.clear();
@@ -950,7 +955,7 @@ impl Pass {
         let mut candidates = std::mem::take(&mut self.candidates);
         let verified = &mut candidates[..n];
         loop {
-            verified.sort_unstable_by(|x, y| y.score.total_cmp(&x.score));
+            verified.sort_unstable_by(|x, y| y.score.total_cmp(&x.score).then_with(|| lines_order(x, y)));
             let next = verified
                 .iter()
                 .take(FLOOR_CHECKED)
@@ -2287,6 +2292,33 @@ fn mean_across(img: &Plane, p: (f32, f32), m: (f32, f32), from: f32, to: f32, k:
     Some(sum / k as f32)
 }
 
+/// The order in which candidates are verified: those in the search hint's
+/// window first, then more votes on the weaker edge, then more on the
+/// stronger edge, then [`lines_order`]. A total order, so the verified set
+/// and its order do not depend on the sort algorithm (an unstable sort broke
+/// ties between equal vote counts differently when the candidate type
+/// changed size).
+fn candidate_order(x: &Candidate, y: &Candidate) -> std::cmp::Ordering {
+    y.in_hint
+        .cmp(&x.in_hint)
+        .then(y.votes.cmp(&x.votes))
+        .then(y.votes_strong.cmp(&x.votes_strong))
+        .then_with(|| lines_order(x, y))
+}
+
+/// The last tie-breaker of every sort of candidates: the left line's ρ,
+/// then its angle, then the right line's ρ and angle, each ascending
+/// (`f32::total_cmp`).
+fn lines_order(x: &Candidate, y: &Candidate) -> std::cmp::Ordering {
+    let key = |c: &Candidate| [c.left.rho, c.left.angle, c.right.rho, c.right.angle];
+    key(x)
+        .iter()
+        .zip(&key(y))
+        .map(|(a, b)| a.total_cmp(b))
+        .find(|o| o.is_ne())
+        .unwrap_or(std::cmp::Ordering::Equal)
+}
+
 /// A penalty factor: 1 up to `onset`, falling linearly to `penalty` at
 /// `full` and staying there.
 fn ramp(v: f32, (onset, full): (f32, f32), penalty: f32) -> f32 {
@@ -2456,6 +2488,43 @@ mod tests {
             ..p.clone()
         };
         assert!(rank(&seen_twice, 15.0, &off) < rank(&strong_alone, 0.0, &off));
+    }
+
+    #[test]
+    fn candidates_are_ordered_the_same_whatever_order_they_come_in() {
+        let with_votes = |left_rho: f32, votes: u32, strong: u32, in_hint: bool| Candidate {
+            votes,
+            votes_strong: strong,
+            in_hint,
+            ..band((5.0, left_rho), (5.0, left_rho + 30.0), 1.0, 0.0, 0.0)
+        };
+        let want = [
+            with_votes(40.0, 10, 10, true),
+            with_votes(-30.0, 50, 90, false),
+            with_votes(-60.0, 50, 70, false),
+            with_votes(-50.0, 50, 70, false),
+            with_votes(10.0, 50, 70, false),
+            with_votes(0.0, 20, 20, false),
+        ];
+        // Every rotation and its reverse, sorted, gives `want`.
+        for k in 0..want.len() {
+            for reverse in [false, true] {
+                let mut v = want.to_vec();
+                v.rotate_left(k);
+                if reverse {
+                    v.reverse();
+                }
+                v.sort_unstable_by(candidate_order);
+                let got: Vec<f32> = v.iter().map(|c| c.left.rho).collect();
+                let expected: Vec<f32> = want.iter().map(|c| c.left.rho).collect();
+                assert_eq!(got, expected, "rotation {k}, reversed {reverse}");
+            }
+        }
+        // Ties in score fall back on the lines.
+        let (a, b) = (with_votes(-5.0, 1, 1, false), with_votes(5.0, 1, 1, false));
+        assert_eq!(lines_order(&a, &b), std::cmp::Ordering::Less);
+        assert_eq!(lines_order(&b, &a), std::cmp::Ordering::Greater);
+        assert_eq!(lines_order(&a, &a), std::cmp::Ordering::Equal);
     }
 
     #[test]
