@@ -2520,7 +2520,7 @@ mod tests {
                 assert_eq!(got, expected, "rotation {k}, reversed {reverse}");
             }
         }
-        // Ties in score fall back on the lines.
+        // The last tie-breaker (also of the sort by score): the left line's ρ first.
         let (a, b) = (with_votes(-5.0, 1, 1, false), with_votes(5.0, 1, 1, false));
         assert_eq!(lines_order(&a, &b), std::cmp::Ordering::Less);
         assert_eq!(lines_order(&b, &a), std::cmp::Ordering::Greater);
