@@ -12,6 +12,7 @@ pub mod reference;
 pub mod score;
 pub mod sequence;
 pub mod synthetic;
+pub mod visibility;
 
 pub use images::load_frame;
 pub use labels::{read_labels, Label};
