@@ -14,9 +14,11 @@ pub struct EvalArgs {
     /// Number of synthetic frames (the generator's standard mix; 0 for none).
     #[arg(long, default_value_t = 300)]
     synthetic: usize,
-    /// Seed of the synthetic set.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Seeds of the synthetic sets, comma-separated (one set of `--synthetic`
+    /// frames per seed; with more than one set in all, a summary table of
+    /// every set follows the sets' own tables).
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    seed: Vec<u64>,
     /// Label files of photo sets (labels.csv beside the images).
     #[arg(long, value_name = "CSV", default_value = "data/real/labels.csv")]
     labels: Vec<PathBuf>,
@@ -57,8 +59,15 @@ struct SummaryLine<'a> {
 /// Runs the evaluation and prints the tables.
 pub fn run(args: &EvalArgs) -> Result<(), String> {
     let base = crate::vision_params(args.config.as_ref(), None)?;
-    if args.synthetic > 0 {
-        let set = format!("synthetic n={} seed={}", args.synthetic, args.seed);
+    // (set, method, summary of all its frames) for the closing summary.
+    let mut totals: Vec<(String, String, Summary)> = Vec::new();
+    let mut keep = |set: &str, all: &[(String, Vec<CaseResult>)]| {
+        for (method, results) in all {
+            totals.push((set.to_string(), method.clone(), synthetic::summarize(results)));
+        }
+    };
+    for &seed in args.seed.iter().filter(|_| args.synthetic > 0) {
+        let set = format!("synthetic n={} seed={seed}", args.synthetic);
         let mut all = Vec::new();
         for &m in &args.method {
             let params = VisionParams {
@@ -66,20 +75,21 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                 ..base.clone()
             };
             let bar = crate::detect::progress_bar(args.synthetic);
-            bar.set_message(format!("{} on synthetic frames", m.name()));
+            bar.set_message(format!("{} on synthetic frames, seed {seed}", m.name()));
             let results = synthetic::evaluate(
                 &params,
                 Tolerance::SYNTHETIC,
-                synthetic::synthetic_cases(args.synthetic, args.seed),
+                synthetic::synthetic_cases(args.synthetic, seed),
                 |_| bar.inc(1),
             );
             bar.finish_and_clear();
             all.push((m.name().to_string(), results));
         }
         if args.reference {
-            all.push(("opencv".into(), reference_on_synthetic(args.synthetic, args.seed)?));
+            all.push(("opencv".into(), reference_on_synthetic(args.synthetic, seed)?));
         }
         report(&set, &all, args);
+        keep(&set, &all);
     }
     for labels in &args.labels {
         let set = labels.display().to_string();
@@ -112,8 +122,47 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             all.push(("opencv".into(), results));
         }
         report(&set, &all, args);
+        keep(&set, &all);
+    }
+    let sets = totals
+        .iter()
+        .map(|(set, _, _)| set)
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
+    if sets > 1 && !args.json {
+        print!("{}", summary_table(&totals));
     }
     Ok(())
+}
+
+/// The closing table of a run over several sets: one row per (set,
+/// method), with its hits and false detections over all its frames.
+fn summary_table(totals: &[(String, String, Summary)]) -> String {
+    let pct = |n: usize, v: f64| {
+        if n == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.1}%", 100.0 * v)
+        }
+    };
+    let mut out = format!(
+        "\n== summary\n{:<30} {:<8} {:>6} {:>5} {:>8} {:>7} {:>6} {:>8}\n",
+        "set", "method", "pipes", "hits", "hit rate", "no-pipe", "false", "false %"
+    );
+    for (set, method, s) in totals {
+        out += &format!(
+            "{:<30} {:<8} {:>6} {:>5} {:>8} {:>7} {:>6} {:>8}\n",
+            set,
+            method,
+            s.pipe_frames,
+            s.hits,
+            pct(s.pipe_frames, s.hit_rate),
+            s.no_pipe_frames,
+            s.false_detections,
+            pct(s.no_pipe_frames, s.false_rate)
+        );
+    }
+    out
 }
 
 /// Writes the synthetic set as PNG to a temporary folder, runs the yardstick
@@ -267,5 +316,46 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_has_one_row_per_set_and_method_with_its_counts() {
+        let s = |pipes, hits, none, false_detections| Summary {
+            pipe_frames: pipes,
+            hits,
+            hit_rate: hits as f64 / pipes.max(1) as f64,
+            no_pipe_frames: none,
+            false_detections,
+            false_rate: false_detections as f64 / none.max(1) as f64,
+            ..Default::default()
+        };
+        let table = summary_table(&[
+            ("synthetic n=300 seed=1".into(), "robust".into(), s(255, 215, 45, 3)),
+            ("data/real/labels.csv".into(), "paper".into(), s(10, 1, 0, 0)),
+        ]);
+        let rows: Vec<Vec<&str>> = table.lines().skip(3).map(|l| l.split_whitespace().collect()).collect();
+        assert_eq!(
+            rows,
+            vec![
+                vec![
+                    "synthetic",
+                    "n=300",
+                    "seed=1",
+                    "robust",
+                    "255",
+                    "215",
+                    "84.3%",
+                    "45",
+                    "3",
+                    "6.7%"
+                ],
+                vec!["data/real/labels.csv", "paper", "10", "1", "10.0%", "0", "0", "-"],
+            ]
+        );
     }
 }
