@@ -138,13 +138,6 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
 /// The closing table of a run over several sets: one row per (set,
 /// method), with its hits and false detections over all its frames.
 fn summary_table(totals: &[(String, String, Summary)]) -> String {
-    let pct = |n: usize, v: f64| {
-        if n == 0 {
-            "-".to_string()
-        } else {
-            format!("{:.1}%", 100.0 * v)
-        }
-    };
     let mut out = format!(
         "\n== summary\n{:<30} {:<8} {:>6} {:>5} {:>8} {:>7} {:>6} {:>8}\n",
         "set", "method", "pipes", "hits", "hit rate", "no-pipe", "false", "false %"
@@ -156,13 +149,23 @@ fn summary_table(totals: &[(String, String, Summary)]) -> String {
             method,
             s.pipe_frames,
             s.hits,
-            pct(s.pipe_frames, s.hit_rate),
+            percent(s.pipe_frames, s.hit_rate),
             s.no_pipe_frames,
             s.false_detections,
-            pct(s.no_pipe_frames, s.false_rate)
+            percent(s.no_pipe_frames, s.false_rate)
         );
     }
     out
+}
+
+/// A rate as a percentage with one decimal, or "-" when it is over no
+/// frames (`n` = 0).
+fn percent(n: usize, v: f64) -> String {
+    if n == 0 {
+        "-".to_string()
+    } else {
+        format!("{:.1}%", 100.0 * v)
+    }
 }
 
 /// Writes the synthetic set as PNG to a temporary folder, runs the yardstick
@@ -270,22 +273,15 @@ fn report(set: &str, all: &[(String, Vec<CaseResult>)], args: &EvalArgs) {
                 };
                 println!("{}", serde_json::to_string(&line).unwrap_or_default());
             } else {
-                let pct = |n: usize, v: f64| {
-                    if n == 0 {
-                        "-".to_string()
-                    } else {
-                        format!("{:.1}%", 100.0 * v)
-                    }
-                };
                 println!(
                     "{:<8} {:<22} {:>6} {:>6} {:>8} {:>7} {:>8} {:>8.2} {:>9.2} {:>8.3}",
                     method,
                     group,
                     s.frames,
                     s.pipe_frames,
-                    pct(s.pipe_frames, s.hit_rate),
+                    percent(s.pipe_frames, s.hit_rate),
                     s.no_pipe_frames,
-                    pct(s.no_pipe_frames, s.false_rate),
+                    percent(s.no_pipe_frames, s.false_rate),
                     s.angle_rms_deg,
                     s.offset_rms_px,
                     s.median_ms

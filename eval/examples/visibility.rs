@@ -22,7 +22,6 @@ fn main() {
     let seed: u64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(1);
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(300);
     let mut renders = Renders::new(640, 480);
-    let mut frame = synth::SynthFrame::new(640, 480);
     let mut detector = PipeDetector::new(&VisionParams::default());
     let mut bands = [(0usize, 0usize); BANDS.len()];
     println!("name,group,outcome,visible_fraction,step,noise,clutter");
@@ -30,9 +29,9 @@ fn main() {
         let Some(v) = measure(&spec, &mut renders) else {
             continue;
         };
-        synth::render(&spec, &mut frame);
-        let t = &frame.truth;
-        let detection = detector.detect(&frame.frame.view(), None);
+        let rendered = renders.with_pipe();
+        let t = &rendered.truth;
+        let detection = detector.detect(&rendered.frame.view(), None);
         let outcome = judge(&detection, Some((t.angle_deg, Some(t.offset_px))), Tolerance::SYNTHETIC);
         let band = BANDS.iter().position(|&b| v.step < b).unwrap_or(BANDS.len() - 1);
         bands[band].0 += 1;

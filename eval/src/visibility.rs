@@ -42,6 +42,12 @@ impl Renders {
             without: SynthFrame::new(width, height),
         }
     }
+
+    /// The scene of the last [`measure`] call as rendered with its pipe:
+    /// the delivered frame, the clean frame, the mask and the truth.
+    pub fn with_pipe(&self) -> &SynthFrame {
+        &self.with
+    }
 }
 
 /// The visibility of `spec`'s pipe, or `None` when the frame shows no pipe
