@@ -35,33 +35,37 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 84.3 % hits (215 of 255), 6.7 %
-    // false (3 of 45), after the two passes' winners were compared with the
-    // other pass's view of each (`cross_support`) and a winner measured too
-    // narrow gave way to the other pass's (before them 83.1 % / 6.7 %;
+    // Measured when this floor was set: 85.5 % hits (218 of 255), 6.7 %
+    // false (3 of 45), after the strongest pairs were also tried as bent
+    // bands (`bent_candidates`; before it 84.3 % / 6.7 %, after the two
+    // passes' winners were compared with the other pass's view of each
+    // (`cross_support`) and a winner measured too narrow gave way to the
+    // other pass's; before them 83.1 % / 6.7 %;
     // before the lane-stripe rule (`lane_period`) and the rule that a pipe
     // measured narrower than `min_width` is not reported 83.1 % / 11.1 %;
     // before the parabola fit of a bending
     // pipe's edges 82.7 % / 11.1 %; before the refit rounds 81.2 % /
     // 11.1 %; before the pipe-and-shadow rule and the perspective allowance
     // 77.6 % / 13.3 %).
-    assert!(r.hit_rate >= 0.835, "robust hit rate {:.3}", r.hit_rate);
+    assert!(r.hit_rate >= 0.85, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.07, "robust false detections {:.3}", r.false_rate);
-    // Level by level (measured: easy 100 % / 0 %, medium 92.2 % / 0 %,
-    // hard 85.9 % / 0 %; before the pass comparison 90.6 % and 82.8 %;
+    // Level by level (measured: easy 100 % / 0 %, medium 93.8 % / 0 %,
+    // hard 85.9 % / 0 %; before the bent bands medium 92.2 %; before the
+    // pass comparison 90.6 % and 82.8 %;
     // hard's one false detection before the width rule was a thin line
     // measured 19.1 px wide).
     let easy = level(&robust, "easy");
     assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");
     assert!(
-        medium.hit_rate >= 0.90 && medium.false_detections == 0,
+        medium.hit_rate >= 0.92 && medium.false_detections == 0,
         "medium: {medium:?}"
     );
     let hard = level(&robust, "hard");
     assert!(hard.hit_rate >= 0.84 && hard.false_detections == 0, "hard: {hard:?}");
     // By the pipe's shape (measured: straight 89.2 % of 157, gentle bend
-    // 97.2 % of 36, strong bend 64.5 % of 62; before the pass comparison
+    // 97.2 % of 36, strong bend 69.4 % of 62; before the bent bands strong
+    // bends 64.5 %; before the pass comparison
     // 88.5 %, 97.2 %, 61.3 %; before the lane and width
     // rules 87.9 %, 97.2 %, 62.9 %: two pool frames with a lane beside a
     // straight pipe won, a straight pipe ending in view on ripples and a
@@ -77,7 +81,7 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     );
     assert!(straight.hit_rate >= 0.88, "straight: {straight:?}");
     assert!(gentle.hit_rate >= 0.94, "gentle bends: {gentle:?}");
-    assert!(strong.hit_rate >= 0.62, "strong bends: {strong:?}");
+    assert!(strong.hit_rate >= 0.67, "strong bends: {strong:?}");
     // The source chain on the same frames (measured 23.5 % hits, 62.2 % false).
     assert!(
         r.hit_rate >= 2.5 * p.hit_rate,

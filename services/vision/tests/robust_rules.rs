@@ -357,3 +357,48 @@ fn a_bending_pipe_is_measured_by_its_tangent_at_the_middle_row_not_by_its_chord(
         d.offset_px
     );
 }
+
+#[test]
+fn a_strongly_bending_pipe_verifies_as_one_bent_band_along_its_whole_length() {
+    // The generator's strongest bend (k = 0.0008/px) over the whole frame:
+    // the centreline leaves its middle-row tangent by k·s²/2 ≈ 23 px at the
+    // top and bottom rows, so any straight pair meets the edges over part
+    // of their length only. Tried as a bent band (`bent_candidates`), the
+    // pair is verified along the curve and its edge points counted along it.
+    let (angle, offset, width, k) = (-15.0f32, 20.0f32, 44.0f32, 0.0008f32);
+    let mut c = Canvas::floor(100.0);
+    c.mottle(8.0);
+    for y in 0..H {
+        for x in 0..W {
+            let (across, along) = axis_coords(x, y, angle, offset);
+            let u = (across - 0.5 * k * along * along) / width + 0.5;
+            if (0.0..=1.0).contains(&u) {
+                c.v[y * W + x] = cylinder(165.0, 45.0)(u);
+            }
+        }
+    }
+    let frame = c.frame();
+    let best = |bent_candidates: usize| {
+        let mut det = RobustDetector::new(RobustParams {
+            bent_candidates,
+            ..RobustParams::default()
+        });
+        let d = det.detect(&frame.view(), None);
+        (d, candidate_at(&det, angle as f64, offset as f64).expect("a candidate on the pipe"))
+    };
+    let (straight_det, straight) = best(0);
+    let (bent_det, bent) = best(3);
+    eprintln!("straight {straight:?}\nbent {bent:?}");
+    assert_eq!(straight.bend, 0.0);
+    // The bend found is the pipe's (half resolution: k/2 per px, halved
+    // again as the coefficient of s²), within 15 %.
+    let want = 0.5 * (2.0 * k);
+    assert!((bent.bend.abs() - want).abs() <= 0.15 * want, "bend {} vs {want}", bent.bend);
+    assert!(bent.good_fraction >= 0.95, "{bent:?}");
+    assert!(bent.coverage >= 1.3 * straight.coverage, "coverage {} vs {}", bent.coverage, straight.coverage);
+    assert!(bent.score > straight.score, "score {} vs {}", bent.score, straight.score);
+    // Both report the tangent at the middle row (the measurement refits).
+    for d in [straight_det, bent_det] {
+        assert!(d.found && (d.angle_deg - angle).abs() <= 2.0 && (d.offset_px - offset).abs() <= 6.0, "{d:?}");
+    }
+}

@@ -32,6 +32,18 @@ use super::LineHalf;
 /// [`GROW_ROUNDS`] have run.
 const GROW_TOL: f64 = 3.0;
 const GROW_ROUNDS: usize = 8;
+/// A candidate's curve ([`fit_curve`]) gives up after this many growing
+/// rounds when its bend is still under [`EARLY_BEND_PX`] (px over half the
+/// length its points span).
+const EARLY_ROUND: usize = 2;
+const EARLY_BEND_PX: f64 = 2.0;
+/// A candidate's curve is fitted on every `CURVE_STRIDE`-th edge point of
+/// its corridor (in the plane's scan order): half the work, and still a
+/// point every 2 px or so along a clean edge.
+const CURVE_STRIDE: usize = 2;
+/// Least bend of a candidate's curve ([`fit_curve`]), px over half the
+/// length its points span: a slighter one leaves the straight pair as it is.
+const MIN_CURVE_BEND_PX: f64 = 4.0;
 /// Tolerances of the rounds that then tighten the fit, on the points within
 /// `band` rows of the middle row only.
 const TIGHT_TOL: [f64; 2] = [2.5, 2.0];
@@ -87,14 +99,139 @@ const S_SCALE: f64 = 100.0;
 ///   middle-row crossing on both sides (the tangent there would be
 ///   extrapolated).
 pub(super) fn fit_bend(
-    points: &[EdgePoint],
-    (cx, cy): (f32, f32),
+    corridor: &mut Corridor,
     left: &LineHalf,
     right: &LineHalf,
     sign: f32,
-    corridor: &mut Vec<[f64; 6]>,
     band: f64,
 ) -> Option<[LineHalf; 2]> {
+    let fit = fit_rounds(corridor, left, right, sign, Some(band), GROW_ROUNDS)?;
+    let Rounds {
+        o, u, m, model, span, ..
+    } = fit;
+    let lines = [left, right];
+    let mut out = [LineHalf::default(); 2];
+    for k in 0..2 {
+        let s = middle_row_crossing(o, u, m, model[k])?;
+        if s <= span[k][0] || s >= span[k][1] {
+            return None;
+        }
+        out[k] = tangent_line(o, u, m, model[k], s, lines[k].angle);
+    }
+    Some(out)
+}
+
+/// Where edge `n = a + b·s + c·s²` (frame origin `o`, up `u`, across `m`,
+/// centred coordinates) crosses the middle row (centred y = 0): its `s`,
+/// by Newton's method from 0; `None` where the edge runs within about 12°
+/// of the row or the method does not settle.
+fn middle_row_crossing(o: (f64, f64), u: (f64, f64), m: (f64, f64), [a, b, c]: [f64; 3]) -> Option<f64> {
+    let y_at = |s: f64| o.1 + s * u.1 + (a + b * s + c * s * s) * m.1;
+    let dy_at = |s: f64| u.1 + (b + 2.0 * c * s) * m.1;
+    let mut s = 0.0;
+    for _ in 0..8 {
+        let d = dy_at(s);
+        if d.abs() < 0.2 {
+            return None;
+        }
+        s -= y_at(s) / d;
+    }
+    (y_at(s).abs() <= 0.05).then_some(s)
+}
+
+/// The tangent line at the middle row of edge `n = a + b·s + c·s²` (frame
+/// origin `o`, up `u`, across `m`, centred coordinates), its angle taken
+/// within 90° of `was`; `None` as [`middle_row_crossing`].
+pub(super) fn middle_row_tangent(
+    o: (f32, f32),
+    u: (f32, f32),
+    m: (f32, f32),
+    model: [f32; 3],
+    was: f32,
+) -> Option<LineHalf> {
+    let f = |v: (f32, f32)| (v.0 as f64, v.1 as f64);
+    let (o, u, m) = (f(o), f(u), f(m));
+    let model = model.map(|v| v as f64);
+    let s = middle_row_crossing(o, u, m, model)?;
+    Some(tangent_line(o, u, m, model, s, was))
+}
+
+/// A candidate pair's edges as one bent band, for verifying it along the
+/// curve: both edges grown as parabolas sharing one bend, as the growing
+/// rounds of [`fit_bend`] do (no tightening rounds: the whole frame counts),
+/// on every [`CURVE_STRIDE`]-th point of the corridor.
+///
+/// Parameters: `corridor`, loaded with the plane's edge points; `left` and
+/// `right`, the pair's straight lines (centred coordinates), left first;
+/// `sign`, +1 when the pipe is brighter than the bed.
+///
+/// Result: the edges' tangent lines at the axis frame's origin (the
+/// midpoint of the straight lines' feet), the bend `c` (each edge is its
+/// tangent line plus `c·s²` across the axis at `s` px up it from that
+/// origin) and the origin. `None` as [`fit_bend`] for its growing rounds,
+/// when the bend is under [`MIN_BEND_PX`] after [`EARLY_ROUND`] rounds, and
+/// when it is under [`MIN_CURVE_BEND_PX`] at the end.
+pub(super) fn fit_curve(
+    corridor: &mut Corridor,
+    left: &LineHalf,
+    right: &LineHalf,
+    sign: f32,
+) -> Option<([LineHalf; 2], f32, (f32, f32))> {
+    let fit = fit_rounds(corridor, left, right, sign, None, GROW_ROUNDS)?;
+    if fit.bend_px < MIN_CURVE_BEND_PX {
+        return None;
+    }
+    let lines = [left, right];
+    let mut out = [LineHalf::default(); 2];
+    for k in 0..2 {
+        out[k] = tangent_line(fit.o, fit.u, fit.m, fit.model[k], 0.0, lines[k].angle);
+    }
+    Some((out, fit.model[0][2] as f32, (fit.o.0 as f32, fit.o.1 as f32)))
+}
+
+/// The tangent line of edge `n = a + b·s + c·s²` (frame origin `o`, up `u`,
+/// across `m`) at `s`, its angle taken within 90° of `was` (so `rho` keeps
+/// its side).
+fn tangent_line(o: (f64, f64), u: (f64, f64), m: (f64, f64), [a, b, c]: [f64; 3], s: f64, was: f32) -> LineHalf {
+    let n = a + b * s + c * s * s;
+    let p = (o.0 + s * u.0 + n * m.0, o.1 + s * u.1 + n * m.1);
+    let slope = b + 2.0 * c * s;
+    let d = (u.0 + slope * m.0, u.1 + slope * m.1);
+    // Angle of the up direction d = (sin a, −cos a).
+    let was = was as f64;
+    let angle = was + geometry::angle_diff_deg(d.0.atan2(-d.1).to_degrees(), was);
+    let r = angle.to_radians();
+    LineHalf {
+        angle: angle as f32,
+        rho: (p.0 * r.cos() + p.1 * r.sin()) as f32,
+    }
+}
+
+/// What the rounds fitted: the axis frame (origin `o`, up `u`, across `m`,
+/// centred coordinates), each edge's `[a, b, c]`, and the `s` range of each
+/// edge's points in the last round.
+struct Rounds {
+    o: (f64, f64),
+    u: (f64, f64),
+    m: (f64, f64),
+    model: [[f64; 3]; 2],
+    span: [[f64; 2]; 2],
+    /// How far the grown parabolas leave their tangents over half the
+    /// length their points span, px.
+    bend_px: f64,
+}
+
+/// The rounds of [`fit_bend`]: the growing rounds, then (with `band`) the
+/// tightening rounds on the points within `band` rows of the middle row;
+/// `None` as documented there (except the middle-row conditions).
+fn fit_rounds(
+    corridor: &mut Corridor,
+    left: &LineHalf,
+    right: &LineHalf,
+    sign: f32,
+    band: Option<f64>,
+    grow_rounds: usize,
+) -> Option<Rounds> {
     // The axis frame: up along the mean direction, across to its right, from
     // the midpoint of the two lines' feet.
     let mean = super::mean_angle(left.angle, right.angle).to_radians() as f64;
@@ -134,29 +271,53 @@ pub(super) fn fit_bend(
     // frame: (s, n, unit gradient along m and along u, edge index, centred
     // row).
     corridor.clear();
-    for p in points {
-        let (x, y) = (p.x as f64 - cx as f64 - o.0, p.y as f64 - cy as f64 - o.1);
+    // A first, conservative test in f32 (half a pixel of slack) spares most
+    // points the exact one.
+    let (uf, mf) = ((u.0 as f32, u.1 as f32), (m.0 as f32, m.1 as f32));
+    let (of, lines_f) = ((o.0 as f32, o.1 as f32), model.map(|[a, b, _]| (a as f32, b as f32)));
+    let pts = &corridor.points;
+    corridor.near.clear();
+    corridor.near.extend(pts.x.iter().zip(&pts.y).map(|(&x, &y)| {
+        let (x, y) = (x - of.0, y - of.1);
+        let (sf, nf) = (x * uf.0 + y * uf.1, x * mf.0 + y * mf.1);
+        let reach = (CORRIDOR_PX + 0.5) as f32 + 0.5 * CORRIDOR_BEND as f32 * sf * sf;
+        ((nf - (lines_f[0].0 + lines_f[0].1 * sf)).abs() <= reach)
+            | ((nf - (lines_f[1].0 + lines_f[1].1 * sf)).abs() <= reach)
+    }));
+    // A candidate's bend (no `band`) is judged on every CURVE_STRIDE-th
+    // point of each edge.
+    let stride = if band.is_none() { CURVE_STRIDE } else { 1 };
+    let mut seen = [0usize; 2];
+    for (i, _) in corridor.near.iter().enumerate().filter(|(_, &near)| near) {
+        let (x, y) = (pts.x[i] as f64 - o.0, pts.y[i] as f64 - o.1);
         let s = x * u.0 + y * u.1;
         let n = x * m.0 + y * m.1;
         let reach = CORRIDOR_PX + 0.5 * CORRIDOR_BEND * s * s;
         // The sense of its gradient across the axis says which edge a
         // point can belong to.
-        let (gx, gy) = (p.gx as f64, p.gy as f64);
+        let (gx, gy) = (pts.gx[i] as f64, pts.gy[i] as f64);
         let g_m = gx * m.0 + gy * m.1;
         let k = usize::from((g_m > 0.0) != rising[0]);
         let [a, b, _] = model[k];
         if (n - (a + b * s)).abs() <= reach {
-            let g = gx.hypot(gy).max(1e-9);
-            corridor.push([s, n, g_m / g, (gx * u.0 + gy * u.1) / g, k as f64, y + o.1]);
+            if seen[k].is_multiple_of(stride) {
+                corridor.edges[k].push(s, n, g_m, gx * u.0 + gy * u.1, y + o.1);
+            }
+            seen[k] += 1;
         }
+    }
+    for e in &mut corridor.edges {
+        e.pad();
     }
     let mut span = [[f64::MAX, f64::MIN]; 2];
     let mut grown = span;
     let mut grown_c = 0.0;
     let mut last_count = [0usize; 2];
     let mut round = 0;
-    while round < GROW_ROUNDS + TIGHT_TOL.len() {
-        if round == GROW_ROUNDS {
+    let last_round = grow_rounds + if band.is_some() { TIGHT_TOL.len() } else { 0 };
+    let band = band.unwrap_or(f64::MAX);
+    while round < last_round {
+        if round == grow_rounds {
             grown = span;
             grown_c = model[0][2];
         }
@@ -164,50 +325,22 @@ pub(super) fn fit_bend(
         // `band` rows of the middle row only: a parabola through a straight
         // leg and the elbow beyond it (a corner) would bend the tangent
         // towards the elbow before the elbow reaches the middle row.
-        let local = round >= GROW_ROUNDS;
-        let tol = if round < GROW_ROUNDS {
+        let local = round >= grow_rounds;
+        let tol = if round < grow_rounds {
             GROW_TOL
         } else {
-            TIGHT_TOL[round - GROW_ROUNDS]
+            TIGHT_TOL[round - grow_rounds]
         };
         // Sums per edge for the normal equations of n = a_k + b_k s + c s²
         // (s scaled by S_SCALE): count, Σs, Σs², Σs³, Σs⁴, Σn, Σns, Σns².
         let mut sums = [[0f64; 8]; 2];
         let mut count = [0usize; 2];
-        span = [[f64::MAX, f64::MIN]; 2];
-        for &[s, n, g_m, g_u, side, y] in corridor.iter() {
-            if local && y.abs() > band {
-                continue;
-            }
-            let k = side as usize;
-            let [a, b, c] = model[k];
-            if (n - (a + b * s + c * s * s)).abs() > tol {
-                continue;
-            }
-            // The gradient within NORMAL_TOL_DEG of the curve's normal
-            // towards +n at s, m − f'(s)·u (unnormalised: compared squared).
-            let slope = b + 2.0 * c * s;
-            let along = if rising[k] {
-                g_m - slope * g_u
-            } else {
-                slope * g_u - g_m
-            };
-            if along <= 0.0 || along * along < cos_tol * cos_tol * (1.0 + slope * slope) {
-                continue;
-            }
-            let ss = s / S_SCALE;
-            let s2 = ss * ss;
-            let e = &mut sums[k];
-            e[0] += 1.0;
-            e[1] += ss;
-            e[2] += s2;
-            e[3] += s2 * ss;
-            e[4] += s2 * s2;
-            e[5] += n;
-            e[6] += n * ss;
-            e[7] += n * s2;
-            count[k] += 1;
-            span[k] = [span[k][0].min(s), span[k][1].max(s)];
+        for k in 0..2 {
+            let (e, n, sp) =
+                corridor.edges[k].round(model[k], rising[k], tol, cos_tol, if local { band } else { f64::MAX });
+            sums[k] = e;
+            count[k] = n;
+            span[k] = sp;
         }
         if count.iter().any(|&c| c < MIN_POINTS) {
             return None;
@@ -226,54 +359,198 @@ pub(super) fn fit_bend(
         let c = th[4] / (S_SCALE * S_SCALE);
         model = [[th[0], th[2] / S_SCALE, c], [th[1], th[3] / S_SCALE, c]];
         // Grown as far as it goes: on to the tightening rounds.
-        round = if round < GROW_ROUNDS && count == last_count {
-            GROW_ROUNDS
+        round = if round < grow_rounds && count == last_count {
+            grow_rounds
         } else {
             round + 1
         };
         last_count = count;
+        // A candidate's band that shows no bend after the first rounds is
+        // taken as straight (most are).
+        if last_round == grow_rounds && round == EARLY_ROUND {
+            let half = 0.25 * ((span[0][1] - span[0][0]) + (span[1][1] - span[1][0]));
+            if model[0][2].abs() * half * half < EARLY_BEND_PX {
+                return None;
+            }
+        }
+    }
+    if last_round == grow_rounds {
+        // No tightening rounds: the grown fit is the last one.
+        grown = span;
+        grown_c = model[0][2];
     }
     if (2.0 * grown_c).abs() > MAX_CURVATURE {
         return None;
     }
     // A bend too slight to tell from the straight lines: they stand.
     let half = 0.25 * ((grown[0][1] - grown[0][0]) + (grown[1][1] - grown[1][0]));
-    if grown_c.abs() * half * half < MIN_BEND_PX {
+    let bend_px = grown_c.abs() * half * half;
+    if bend_px < MIN_BEND_PX {
         return None;
     }
-    let mut out = [LineHalf::default(); 2];
-    for k in 0..2 {
-        let [a, b, c] = model[k];
-        // The point of the edge on the middle row (centred y = 0): solve
-        // o.y + s·u.y + (a + b s + c s²)·m.y = 0 by Newton's method.
-        let y_at = |s: f64| o.1 + s * u.1 + (a + b * s + c * s * s) * m.1;
-        let dy_at = |s: f64| u.1 + (b + 2.0 * c * s) * m.1;
-        let mut s = 0.0;
-        for _ in 0..8 {
-            let d = dy_at(s);
-            if d.abs() < 0.2 {
-                return None;
-            }
-            s -= y_at(s) / d;
+    Some(Rounds {
+        o,
+        u,
+        m,
+        model,
+        span,
+        bend_px,
+    })
+}
+
+/// The edge points of a pair's corridor, per edge, by column (see
+/// [`fit_bend`]'s rounds), padded to a whole number of [`LANES`] with
+/// points no round takes; scratch space reused between frames.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Corridor {
+    /// The plane's edge points, loaded once per frame.
+    points: PointColumns,
+    edges: [Columns; 2],
+    /// Per edge point, whether the first test keeps it.
+    near: Vec<bool>,
+}
+
+impl Corridor {
+    /// Loads a plane's edge points (plane coordinates; `(cx, cy)` the
+    /// plane's centre) for the fits that follow.
+    pub(super) fn load(&mut self, points: &[EdgePoint], (cx, cy): (f32, f32)) {
+        let p = &mut self.points;
+        for v in [&mut p.x, &mut p.y, &mut p.gx, &mut p.gy] {
+            v.clear();
+            v.resize(points.len(), 0.0);
         }
-        if y_at(s).abs() > 0.05 || s <= span[k][0] || s >= span[k][1] {
-            return None;
+        let cols = p.x.iter_mut().zip(&mut p.y).zip(&mut p.gx).zip(&mut p.gy);
+        for ((((x, y), gx), gy), e) in cols.zip(points) {
+            let inv = 1.0 / (e.gx * e.gx + e.gy * e.gy).sqrt().max(1e-9);
+            (*x, *y, *gx, *gy) = (e.x - cx, e.y - cy, e.gx * inv, e.gy * inv);
         }
-        let n = a + b * s + c * s * s;
-        let p = (o.0 + s * u.0 + n * m.0, o.1 + s * u.1 + n * m.1);
-        let slope = b + 2.0 * c * s;
-        let d = (u.0 + slope * m.0, u.1 + slope * m.1);
-        // Angle of the up direction d = (sin a, −cos a), kept within 90° of
-        // the straight line's so the normal keeps its side.
-        let was = lines[k].angle as f64;
-        let angle = was + geometry::angle_diff_deg(d.0.atan2(-d.1).to_degrees(), was);
-        let r = angle.to_radians();
-        out[k] = LineHalf {
-            angle: angle as f32,
-            rho: (p.0 * r.cos() + p.1 * r.sin()) as f32,
-        };
     }
-    Some(out)
+
+    fn clear(&mut self) {
+        for e in &mut self.edges {
+            e.clear();
+        }
+    }
+}
+
+/// Edge points by column: centred position and unit gradient.
+#[derive(Clone, Debug, Default)]
+struct PointColumns {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    gx: Vec<f32>,
+    gy: Vec<f32>,
+}
+
+/// Lanes of a round's sums (one AVX-512 register of f64).
+const LANES: usize = 8;
+
+/// One edge's corridor points: distance `s` up the axis and `n` across it,
+/// the unit gradient's components along `m` and `u`, and the centred row.
+#[derive(Clone, Debug, Default)]
+struct Columns {
+    s: Vec<f64>,
+    n: Vec<f64>,
+    g_m: Vec<f64>,
+    g_u: Vec<f64>,
+    y: Vec<f64>,
+    /// Real points (the columns are padded beyond).
+    len: usize,
+}
+
+impl Columns {
+    fn clear(&mut self) {
+        for v in [&mut self.s, &mut self.n, &mut self.g_m, &mut self.g_u, &mut self.y] {
+            v.clear();
+        }
+        self.len = 0;
+    }
+
+    fn push(&mut self, s: f64, n: f64, g_m: f64, g_u: f64, y: f64) {
+        self.s.push(s);
+        self.n.push(n);
+        self.g_m.push(g_m);
+        self.g_u.push(g_u);
+        self.y.push(y);
+        self.len += 1;
+    }
+
+    /// Pads the columns to a whole number of [`LANES`] with points far
+    /// across the axis, which no round takes.
+    fn pad(&mut self) {
+        while !self.s.len().is_multiple_of(LANES) {
+            self.s.push(0.0);
+            self.n.push(1e9);
+            self.g_m.push(0.0);
+            self.g_u.push(0.0);
+            self.y.push(0.0);
+        }
+    }
+
+    /// One round on this edge: the sums of the normal equations (count,
+    /// Σs, Σs², Σs³, Σs⁴, Σn, Σns, Σns², s scaled by [`S_SCALE`]) over the
+    /// points within `tol` of the parabola `model` whose gradient lies within
+    /// the angle of `cos_tol` of its normal in the edge's sense (`rising`:
+    /// towards +n) and whose row is within `band` of the middle row; their
+    /// count and their range of `s`. Branch-free over [`LANES`] lanes.
+    fn round(
+        &self,
+        [a, b, c]: [f64; 3],
+        rising: bool,
+        tol: f64,
+        cos_tol: f64,
+        band: f64,
+    ) -> ([f64; 8], usize, [f64; 2]) {
+        let sense = if rising { 1.0 } else { -1.0 };
+        let cos2 = cos_tol * cos_tol;
+        let mut acc = [[0f64; LANES]; 8];
+        let mut lo = [f64::MAX; LANES];
+        let mut hi = [f64::MIN; LANES];
+        let mut w = [0f64; LANES];
+        for (k, s) in self.s.chunks_exact(LANES).enumerate() {
+            let at = k * LANES..(k + 1) * LANES;
+            let (n, g_m, g_u, y) = (
+                &self.n[at.clone()],
+                &self.g_m[at.clone()],
+                &self.g_u[at.clone()],
+                &self.y[at],
+            );
+            for j in 0..LANES {
+                let r = n[j] - (a + b * s[j] + c * s[j] * s[j]);
+                // The gradient within the tolerance of the curve's normal
+                // towards +n at s, m − f'(s)·u (unnormalised: compared squared).
+                let slope = b + 2.0 * c * s[j];
+                let along = sense * (g_m[j] - slope * g_u[j]);
+                let ok = (r.abs() <= tol)
+                    & (along > 0.0)
+                    & (along * along >= cos2 * (1.0 + slope * slope))
+                    & (y[j].abs() <= band);
+                w[j] = if ok { 1.0 } else { 0.0 };
+            }
+            for j in 0..LANES {
+                let ss = s[j] * (1.0 / S_SCALE);
+                let s2 = ss * ss;
+                let wn = w[j] * n[j];
+                acc[0][j] += w[j];
+                acc[1][j] += w[j] * ss;
+                acc[2][j] += w[j] * s2;
+                acc[3][j] += w[j] * s2 * ss;
+                acc[4][j] += w[j] * s2 * s2;
+                acc[5][j] += wn;
+                acc[6][j] += wn * ss;
+                acc[7][j] += wn * s2;
+                // Out-of-band points give ±MAX, which leave the range as it is.
+                lo[j] = lo[j].min(s[j] + (1.0 - w[j]) * f64::MAX);
+                hi[j] = hi[j].max(s[j] - (1.0 - w[j]) * f64::MAX);
+            }
+        }
+        let sums = acc.map(|lanes| lanes.iter().sum::<f64>());
+        let span = [
+            lo.iter().copied().fold(f64::MAX, f64::min),
+            hi.iter().copied().fold(f64::MIN, f64::max),
+        ];
+        (sums, sums[0] as usize, span)
+    }
 }
 
 /// Solves `a·x = b` by Gaussian elimination with partial pivoting; `None`
@@ -378,6 +655,13 @@ mod tests {
         (pts, truth)
     }
 
+    /// A corridor loaded with `pts`.
+    fn loaded(pts: &[EdgePoint]) -> Corridor {
+        let mut c = Corridor::default();
+        c.load(pts, C);
+        c
+    }
+
     /// Each edge's points fitted as one straight line (what the accumulator
     /// and the straight refit give): left edge first.
     fn straight_lines(pts: &[EdgePoint]) -> [LineHalf; 2] {
@@ -410,19 +694,50 @@ mod tests {
             assert!((l.angle as f64 - angle).abs() > 1.5, "{l:?} vs {angle}");
         }
         // ... the parabolas are not.
-        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).expect("a fit");
+        let out = fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, BAND).expect("a fit");
         assert_measures(&out, &truth, 0.2, 0.3);
+    }
+
+    #[test]
+    fn a_candidates_curve_follows_both_edges_and_a_straight_band_has_none() {
+        // The generator's strongest bend at half resolution, k = 0.0016/px,
+        // over the whole frame height.
+        let k = 0.0016;
+        let (pts, _) = band(20.0, 30.0, k, 30.0, (-120.0, 120.0));
+        let lines = straight_lines(&pts);
+        let ([l, r], c, o) = fit_curve(&mut loaded(&pts), &lines[0], &lines[1], 1.0).expect("a bent band");
+        assert!((c as f64 - k / 2.0).abs() < 0.05 * k / 2.0, "bend {c} vs {}", k / 2.0);
+        // Every edge point lies on its tangent line plus c·s² (s up the axis
+        // from `o`, across it along the lines' mean normal).
+        let mean = super::super::mean_angle(l.angle, r.angle).to_radians();
+        let (u, m) = ((mean.sin(), -mean.cos()), (mean.cos(), mean.sin()));
+        let worst = pts
+            .iter()
+            .map(|p| {
+                let (x, y) = (p.x - C.0, p.y - C.1);
+                let s = (x - o.0) * u.0 + (y - o.1) * u.1;
+                let line = if p.gx * m.0 + p.gy * m.1 > 0.0 { &l } else { &r };
+                let (nx, ny) = line.normal();
+                // Distance across the axis from the tangent line, less the bend.
+                let d = (x * nx + y * ny - line.rho) / (nx * m.0 + ny * m.1);
+                (d - c * s * s).abs()
+            })
+            .fold(0f32, f32::max);
+        assert!(worst < 0.6, "an edge point {worst} px off its curve");
+        let (pts, _) = band(-35.0, -50.0, 0.0, 24.0, (-120.0, 120.0));
+        let lines = straight_lines(&pts);
+        assert!(fit_curve(&mut loaded(&pts), &lines[0], &lines[1], 1.0).is_none());
     }
 
     #[test]
     fn a_straight_band_leaves_its_straight_lines_standing() {
         let (pts, _) = band(-35.0, -50.0, 0.0, 24.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).is_none());
+        assert!(fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, BAND).is_none());
         // A bend that just counts over that length (k·120²/2 ≥ 1 px) is fitted.
         let (pts, truth) = band(-35.0, -50.0, 0.0002, 24.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
-        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).expect("a fit");
+        let out = fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, BAND).expect("a fit");
         assert_measures(&out, &truth, 0.05, 0.1);
     }
 
@@ -457,7 +772,7 @@ mod tests {
             .filter(|p| (p.y - C.1).abs() as f64 <= BAND)
             .collect();
         let lines = straight_lines(&near);
-        let out = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND);
+        let out = fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, BAND);
         // Either the straight lines stand (None) or the tangent is the leg's.
         let measured = out.unwrap_or(lines);
         for (l, x) in measured.iter().zip([-w / 2.0, w / 2.0]) {
@@ -466,7 +781,7 @@ mod tests {
         }
         // What this guards: the same fit on the whole edges, elbow included,
         // turns the tangent towards the elbow.
-        let whole = fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), f64::MAX).expect("a fit");
+        let whole = fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, f64::MAX).expect("a fit");
         assert!(whole.iter().all(|l| l.angle > 0.5), "{whole:?}");
     }
 
@@ -475,7 +790,7 @@ mod tests {
         // Only above the middle row (s > 0 is up).
         let (pts, _) = band(10.0, 0.0, 0.001, 30.0, (30.0, 140.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).is_none());
+        assert!(fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, BAND).is_none());
     }
 
     #[test]
@@ -483,14 +798,14 @@ mod tests {
         // The same band called darker than its bed: no point agrees.
         let (pts, _) = band(10.0, 0.0, 0.001, 30.0, (-120.0, 120.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], -1.0, &mut Vec::new(), BAND).is_none());
+        assert!(fit_bend(&mut loaded(&pts), &lines[0], &lines[1], -1.0, BAND).is_none());
     }
 
     #[test]
     fn a_nearly_horizontal_pair_gives_none() {
         let (pts, _) = band(85.0, 0.0, 0.0, 30.0, (-150.0, 150.0));
         let lines = straight_lines(&pts);
-        assert!(fit_bend(&pts, C, &lines[0], &lines[1], 1.0, &mut Vec::new(), BAND).is_none());
+        assert!(fit_bend(&mut loaded(&pts), &lines[0], &lines[1], 1.0, BAND).is_none());
     }
 
     #[test]

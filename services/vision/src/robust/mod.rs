@@ -189,6 +189,13 @@ pub struct RobustParams {
     /// middle row (`walk_band`); off, the refined straight edges are
     /// measured as they are.
     pub fit_bends: bool,
+    /// How many of a pass's verified pairs (in the order they were verified,
+    /// strongest edges first) are also tried as one bent band: both edges
+    /// grown as parabolas sharing one bend along the edge points, verified
+    /// along the curve, and kept in place of the straight pair when they
+    /// score higher (see the private `Pass::try_bend`). 0 verifies straight
+    /// pairs only.
+    pub bent_candidates: usize,
 }
 
 impl Default for RobustParams {
@@ -228,6 +235,7 @@ impl Default for RobustParams {
             refine_band: 0.21,
             walk_band: 0.06,
             fit_bends: true,
+            bent_candidates: 3,
         }
     }
 }
@@ -292,6 +300,12 @@ pub struct Candidate {
     pub good_rows: [f32; 2],
     /// Whether the pair lies in the search hint's window.
     pub in_hint: bool,
+    /// The band's bend: each edge is its line plus `bend·(t + bend_t0)²`
+    /// px across the axis at `t` px up the axis from its midpoint (see
+    /// [`Candidate::axis`]); 0 for a straight band.
+    pub bend: f32,
+    /// See `bend`.
+    pub bend_t0: f32,
     /// Ranking score (not saturating): good fraction × contrast × √coverage.
     pub score: f32,
     /// The confidence verification gave it, before the texture penalty.
@@ -335,6 +349,8 @@ impl Candidate {
             mid,
             left: (self.left.normal(), self.left.rho),
             right: (self.right.normal(), self.right.rho),
+            bend: self.bend,
+            bend_t0: self.bend_t0,
         }
     }
 }
@@ -371,6 +387,8 @@ struct Stations {
     mid: (f32, f32),
     left: ((f32, f32), f32),
     right: ((f32, f32), f32),
+    bend: f32,
+    bend_t0: f32,
 }
 
 impl Stations {
@@ -385,10 +403,11 @@ impl Stations {
     fn at(&self, t: f32) -> ((f32, f32), f32, f32) {
         let p = (self.mid.0 + t * self.up.0, self.mid.1 + t * self.up.1);
         let m = self.across();
+        let off = self.bend * (t + self.bend_t0) * (t + self.bend_t0);
         (
             p,
-            crossing(self.left.0, self.left.1, p, m),
-            crossing(self.right.0, self.right.1, p, m),
+            crossing(self.left.0, self.left.1, p, m) + off,
+            crossing(self.right.0, self.right.1, p, m) + off,
         )
     }
 }
@@ -435,7 +454,7 @@ struct Pass {
     /// Edge points near a line being refined (centred coordinates).
     near: Vec<(f32, f32)>,
     /// Edge points near a pair being fitted as a bend (`bend::fit_bend`).
-    corridor: Vec<[f64; 6]>,
+    corridor: bend::Corridor,
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
@@ -718,6 +737,8 @@ impl Pass {
         );
         laps.lap(Stage::Smooth);
         self.find_edge_points(params);
+        self.corridor
+            .load(&self.points, ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0));
         laps.lap(Stage::Edges);
         self.voter.reset(w, h);
         self.voter.vote(&self.points);
@@ -880,6 +901,12 @@ impl Pass {
             }
             self.candidates[i] = c;
         }
+        // A bending pipe's edges are curves: its straight pair verifies
+        // only where the lines touch them, and its votes spread over many
+        // lines. The strongest pairs are also tried as bent bands.
+        for i in 0..n.min(params.bent_candidates) {
+            self.try_bend(params, raw, i, (min_w, max_w));
+        }
         // A tiled floor: bands along its grid are painted lane stripes far
         // more often than pipes.
         if let Some(grid) = self.grid {
@@ -999,6 +1026,41 @@ impl Pass {
             _ => 0.35,
         };
         Some(chosen)
+    }
+
+    /// Tries candidate `i` as a bent band: both edges fitted as parabolas
+    /// sharing one bend ([`bend::fit_curve`]), the band verified along them
+    /// (stations follow the curve, coverage counts the edge points along it,
+    /// [`curve_votes`](Self::curve_votes)), and kept in place of the straight
+    /// pair when it scores higher. Nothing changes when the fit finds no bend
+    /// of at least 4 px or the bent pair's taper or width is out of range
+    /// (`min_w`, `max_w`, half resolution).
+    fn try_bend(&mut self, params: &RobustParams, raw: &Raw, i: usize, (min_w, max_w): (f32, f32)) {
+        let c = self.candidates[i];
+        let Some(([l, r], b, o)) = bend::fit_curve(&mut self.corridor, &c.left, &c.right, c.sign) else {
+            return;
+        };
+        let mut bent = Candidate {
+            left: l,
+            right: r,
+            bend: b,
+            sign: c.sign,
+            votes: c.votes,
+            votes_strong: c.votes_strong,
+            in_hint: c.in_hint,
+            ..Default::default()
+        };
+        let (up, mid) = bent.axis();
+        bent.bend_t0 = (mid.0 - o.0) * up.0 + (mid.1 - o.1) * up.1;
+        let taper = geometry::angle_diff_deg(l.angle as f64, r.angle as f64).abs();
+        let width = pair_width(&l, &r);
+        if taper > params.max_taper_deg as f64 || width < min_w || width > max_w {
+            return;
+        }
+        self.verify(params, raw, &mut bent);
+        if bent.score > c.score {
+            self.candidates[i] = bent;
+        }
     }
 
     /// Samples the smoothed plane along the pair's axis and fills the
@@ -1211,8 +1273,16 @@ impl Pass {
         };
         let length_l = ends_in_frame.unwrap_or_else(|| visible_length(&c.left, w, h));
         let length_r = ends_in_frame.unwrap_or_else(|| visible_length(&c.right, w, h));
-        let cov_l = self.line_votes(&c.left, c.sign > 0.0) as f32 / (2.0 * length_l.max(1.0));
-        let cov_r = self.line_votes(&c.right, c.sign < 0.0) as f32 / (2.0 * length_r.max(1.0));
+        let (votes_l, votes_r) = if c.bend == 0.0 {
+            (
+                self.line_votes(&c.left, c.sign > 0.0),
+                self.line_votes(&c.right, c.sign < 0.0),
+            )
+        } else {
+            self.curve_votes(c)
+        };
+        let cov_l = votes_l as f32 / (2.0 * length_l.max(1.0));
+        let cov_r = votes_r as f32 / (2.0 * length_r.max(1.0));
         c.coverage = cov_l.min(cov_r);
         let sat = |v: f32, full: f32| (v / full).clamp(0.0, 1.0);
         // Ranking: more verified length, more contrast, better-covered edges.
@@ -1577,6 +1647,54 @@ impl Pass {
         (span >= 2.0).then(|| outer.sign * (s - e) / span)
     }
 
+    /// The votes a bent band's two edges would have in a curved
+    /// accumulator, as the line accumulator counts them (smoothed along ρ:
+    /// 2 per edge point within half a pixel of the curve, 1 within 1.5 px),
+    /// counting the points whose gradient lies within [`lines::SPREAD`] +
+    /// ½ degrees of the curve's local normal in the edge's sense; left, right.
+    fn curve_votes(&self, c: &Candidate) -> (u32, u32) {
+        let (w, h) = (self.smooth.width(), self.smooth.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+        let st = c.stations();
+        let (up, m) = (st.up, st.across());
+        let cos_tol = (lines::SPREAD as f32 + 0.5).to_radians().cos();
+        // Each edge across the axis at t: a + b·t + bend·(t + t0)², from
+        // its line's crossings at t = 0 and t = 1.
+        let edge = |(n, rho): ((f32, f32), f32)| {
+            let a = crossing(n, rho, st.mid, m);
+            let b = crossing(n, rho, (st.mid.0 + up.0, st.mid.1 + up.1), m) - a;
+            (a, b, n)
+        };
+        let edges = [edge(st.left), edge(st.right)];
+        let (ox, oy) = (cx + st.mid.0, cy + st.mid.1);
+        let mut votes = [0u32; 2];
+        for p in &self.points {
+            let (x, y) = (p.x - ox, p.y - oy);
+            let (t, u) = (x * up.0 + y * up.1, x * m.0 + y * m.1);
+            let tt = t + c.bend_t0;
+            let u = u - c.bend * tt * tt;
+            let (dl, dr) = (
+                (u - edges[0].0 - edges[0].1 * t).abs(),
+                (u - edges[1].0 - edges[1].1 * t).abs(),
+            );
+            let (k, d) = if dl <= dr { (0, dl) } else { (1, dr) };
+            if d > 1.5 {
+                continue;
+            }
+            // The curve's normal at t: the line's normal turned by the
+            // slope 2·bend·(t + t0) of the bend.
+            let slope = 2.0 * c.bend * tt;
+            let n = edges[k].2;
+            let (qx, qy) = (n.0 - slope * up.0, n.1 - slope * up.1);
+            let along = (p.gx * qx + p.gy * qy) / ((p.gx * p.gx + p.gy * p.gy) * (qx * qx + qy * qy)).sqrt().max(1e-9);
+            let rising = (c.sign > 0.0) == (k == 0);
+            if (rising && along >= cos_tol) || (!rising && along <= -cos_tol) {
+                votes[k] += if d <= 0.5 { 2 } else { 1 };
+            }
+        }
+        (votes[0], votes[1])
+    }
+
     /// Votes the accumulator holds for `line` with the given polarity
     /// (relative to the line's own normal), after folding the line back into
     /// the accumulator's angle range (which flips ρ and the polarity).
@@ -1597,8 +1715,23 @@ impl Pass {
         let (w, h) = (self.smooth.width(), self.smooth.height());
         let band = params.refine_band * h as f32;
         let mut edges_full = [[0f64; 4]; 2];
-        let mut fitted = [c.left, c.right];
-        for (k, line) in [c.left, c.right].iter().enumerate() {
+        // A bent band starts from its curves' tangents at the middle row.
+        let mut start = [c.left, c.right];
+        if c.bend != 0.0 {
+            let st = c.stations();
+            let m = st.across();
+            for (k, line) in [c.left, c.right].iter().enumerate() {
+                let (n, rho) = (line.normal(), line.rho);
+                let (nm, nu) = (n.0 * m.0 + n.1 * m.1, n.0 * st.up.0 + n.1 * st.up.1);
+                let a = (rho - (n.0 * st.mid.0 + n.1 * st.mid.1)) / nm + c.bend * c.bend_t0 * c.bend_t0;
+                let b = -nu / nm + 2.0 * c.bend * c.bend_t0;
+                if let Some(t) = bend::middle_row_tangent(st.mid, st.up, m, [a, b, c.bend], line.angle) {
+                    start[k] = t;
+                }
+            }
+        }
+        let mut fitted = start;
+        for (k, line) in start.iter().enumerate() {
             let rising = (c.sign > 0.0) == (k == 0);
             fitted[k] = self.refit(line, rising, band, w, h).unwrap_or(*line);
         }
@@ -1644,15 +1777,7 @@ impl Pass {
         // where a parabola through a straight leg and an elbow (a corner)
         // would stay with the straight leg.
         let bent = if params.fit_bends && walked.is_none() {
-            bend::fit_bend(
-                &self.points,
-                (cx, cy),
-                &fitted[0],
-                &fitted[1],
-                c.sign,
-                &mut self.corridor,
-                band as f64,
-            )
+            bend::fit_bend(&mut self.corridor, &fitted[0], &fitted[1], c.sign, band as f64)
         } else {
             None
         };
