@@ -384,7 +384,10 @@ fn a_strongly_bending_pipe_verifies_as_one_bent_band_along_its_whole_length() {
             ..RobustParams::default()
         });
         let d = det.detect(&frame.view(), None);
-        (d, candidate_at(&det, angle as f64, offset as f64).expect("a candidate on the pipe"))
+        (
+            d,
+            candidate_at(&det, angle as f64, offset as f64).expect("a candidate on the pipe"),
+        )
     };
     let (straight_det, straight) = best(0);
     let (bent_det, bent) = best(3);
@@ -393,12 +396,29 @@ fn a_strongly_bending_pipe_verifies_as_one_bent_band_along_its_whole_length() {
     // The bend found is the pipe's (half resolution: k/2 per px, halved
     // again as the coefficient of s²), within 15 %.
     let want = 0.5 * (2.0 * k);
-    assert!((bent.bend.abs() - want).abs() <= 0.15 * want, "bend {} vs {want}", bent.bend);
+    assert!(
+        (bent.bend.abs() - want).abs() <= 0.15 * want,
+        "bend {} vs {want}",
+        bent.bend
+    );
     assert!(bent.good_fraction >= 0.95, "{bent:?}");
-    assert!(bent.coverage >= 1.3 * straight.coverage, "coverage {} vs {}", bent.coverage, straight.coverage);
-    assert!(bent.score > straight.score, "score {} vs {}", bent.score, straight.score);
+    assert!(
+        bent.coverage >= 1.3 * straight.coverage,
+        "coverage {} vs {}",
+        bent.coverage,
+        straight.coverage
+    );
+    assert!(
+        bent.score > straight.score,
+        "score {} vs {}",
+        bent.score,
+        straight.score
+    );
     // Both report the tangent at the middle row (the measurement refits).
     for d in [straight_det, bent_det] {
-        assert!(d.found && (d.angle_deg - angle).abs() <= 2.0 && (d.offset_px - offset).abs() <= 6.0, "{d:?}");
+        assert!(
+            d.found && (d.angle_deg - angle).abs() <= 2.0 && (d.offset_px - offset).abs() <= 6.0,
+            "{d:?}"
+        );
     }
 }

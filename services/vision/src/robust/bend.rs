@@ -71,13 +71,12 @@ const S_SCALE: f64 = 100.0;
 /// Both edges of a pair refitted as parabolas (see the module doc), given as
 /// their tangent lines where each crosses the middle row.
 ///
-/// Parameters: `points`, the edge points of the half-resolution plane (in
-/// its pixel coordinates); `(cx, cy)`, the plane's centre; `left` and `right`,
+/// Parameters: `corridor`, loaded with the half-resolution plane's edge
+/// points ([`Corridor::load`]; it also holds the points near either line,
+/// see [`CORRIDOR_PX`], which all rounds draw from); `left` and `right`,
 /// the pair's straight edge lines (centred coordinates), left first; `sign`,
-/// +1 when the pipe is brighter than the bed (its left edge rises);
-/// `corridor`, scratch space reused between frames (the points near either
-/// line, see [`CORRIDOR_PX`], which all rounds draw from); `band`, how many
-/// rows either side of the middle row the tightening rounds keep.
+/// +1 when the pipe is brighter than the bed (its left edge rises); `band`,
+/// how many rows either side of the middle row the tightening rounds keep.
 ///
 /// Rounds: up to [`GROW_ROUNDS`] at [`GROW_TOL`], each gathering the points
 /// near the curves of the round before (the straight lines at first) and
@@ -105,7 +104,7 @@ pub(super) fn fit_bend(
     sign: f32,
     band: f64,
 ) -> Option<[LineHalf; 2]> {
-    let fit = fit_rounds(corridor, left, right, sign, Some(band), GROW_ROUNDS)?;
+    let fit = fit_rounds(corridor, left, right, sign, Some(band))?;
     let Rounds {
         o, u, m, model, span, ..
     } = fit;
@@ -177,7 +176,7 @@ pub(super) fn fit_curve(
     right: &LineHalf,
     sign: f32,
 ) -> Option<([LineHalf; 2], f32, (f32, f32))> {
-    let fit = fit_rounds(corridor, left, right, sign, None, GROW_ROUNDS)?;
+    let fit = fit_rounds(corridor, left, right, sign, None)?;
     if fit.bend_px < MIN_CURVE_BEND_PX {
         return None;
     }
@@ -230,7 +229,6 @@ fn fit_rounds(
     right: &LineHalf,
     sign: f32,
     band: Option<f64>,
-    grow_rounds: usize,
 ) -> Option<Rounds> {
     // The axis frame: up along the mean direction, across to its right, from
     // the midpoint of the two lines' feet.
@@ -268,8 +266,8 @@ fn fit_rounds(
     // Rising (gradient along +m) on the left when the pipe is brighter.
     let rising = [sign > 0.0, sign <= 0.0];
     // The edge points in a corridor around the two lines, once, in the axis
-    // frame: (s, n, unit gradient along m and along u, edge index, centred
-    // row).
+    // frame, by edge (the sense of the gradient across the axis): s, n, the
+    // unit gradient along m and along u, the centred row.
     corridor.clear();
     // A first, conservative test in f32 (half a pixel of slack) spares most
     // points the exact one.
@@ -314,10 +312,10 @@ fn fit_rounds(
     let mut grown_c = 0.0;
     let mut last_count = [0usize; 2];
     let mut round = 0;
-    let last_round = grow_rounds + if band.is_some() { TIGHT_TOL.len() } else { 0 };
+    let last_round = GROW_ROUNDS + if band.is_some() { TIGHT_TOL.len() } else { 0 };
     let band = band.unwrap_or(f64::MAX);
     while round < last_round {
-        if round == grow_rounds {
+        if round == GROW_ROUNDS {
             grown = span;
             grown_c = model[0][2];
         }
@@ -325,11 +323,11 @@ fn fit_rounds(
         // `band` rows of the middle row only: a parabola through a straight
         // leg and the elbow beyond it (a corner) would bend the tangent
         // towards the elbow before the elbow reaches the middle row.
-        let local = round >= grow_rounds;
-        let tol = if round < grow_rounds {
+        let local = round >= GROW_ROUNDS;
+        let tol = if round < GROW_ROUNDS {
             GROW_TOL
         } else {
-            TIGHT_TOL[round - grow_rounds]
+            TIGHT_TOL[round - GROW_ROUNDS]
         };
         // Sums per edge for the normal equations of n = a_k + b_k s + c s²
         // (s scaled by S_SCALE): count, Σs, Σs², Σs³, Σs⁴, Σn, Σns, Σns².
@@ -359,22 +357,22 @@ fn fit_rounds(
         let c = th[4] / (S_SCALE * S_SCALE);
         model = [[th[0], th[2] / S_SCALE, c], [th[1], th[3] / S_SCALE, c]];
         // Grown as far as it goes: on to the tightening rounds.
-        round = if round < grow_rounds && count == last_count {
-            grow_rounds
+        round = if round < GROW_ROUNDS && count == last_count {
+            GROW_ROUNDS
         } else {
             round + 1
         };
         last_count = count;
         // A candidate's band that shows no bend after the first rounds is
         // taken as straight (most are).
-        if last_round == grow_rounds && round == EARLY_ROUND {
+        if last_round == GROW_ROUNDS && round == EARLY_ROUND {
             let half = 0.25 * ((span[0][1] - span[0][0]) + (span[1][1] - span[1][0]));
             if model[0][2].abs() * half * half < EARLY_BEND_PX {
                 return None;
             }
         }
     }
-    if last_round == grow_rounds {
+    if last_round == GROW_ROUNDS {
         // No tightening rounds: the grown fit is the last one.
         grown = span;
         grown_c = model[0][2];
