@@ -20,6 +20,12 @@
 //! middle row only, so that the tangent is measured where it is: a parabola
 //! through a straight leg and a corner's elbow beyond it would otherwise
 //! turn it towards the elbow too early.
+//!
+//! [`fit_curve`] runs the growing rounds alone for a candidate pair before
+//! it is ranked, so that a bending pipe can be verified along its curve
+//! (its straight pair meets the edges over part of their length only).
+//! Both work on a [`Corridor`]: the plane's edge points held by column,
+//! loaded once per pass.
 
 use pipetrack_common::geometry;
 
