@@ -174,7 +174,7 @@ pub(super) fn middle_row_tangent(
 /// midpoint of the straight lines' feet), the bend `c` (each edge is its
 /// tangent line plus `c·s²` across the axis at `s` px up it from that
 /// origin) and the origin. `None` as [`fit_bend`] for its growing rounds,
-/// when the bend is under [`MIN_BEND_PX`] after [`EARLY_ROUND`] rounds, and
+/// when the bend is under [`EARLY_BEND_PX`] after [`EARLY_ROUND`] rounds, and
 /// when it is under [`MIN_CURVE_BEND_PX`] at the end.
 pub(super) fn fit_curve(
     corridor: &mut Corridor,
@@ -458,8 +458,6 @@ struct Columns {
     g_m: Vec<f64>,
     g_u: Vec<f64>,
     y: Vec<f64>,
-    /// Real points (the columns are padded beyond).
-    len: usize,
 }
 
 impl Columns {
@@ -467,7 +465,6 @@ impl Columns {
         for v in [&mut self.s, &mut self.n, &mut self.g_m, &mut self.g_u, &mut self.y] {
             v.clear();
         }
-        self.len = 0;
     }
 
     fn push(&mut self, s: f64, n: f64, g_m: f64, g_u: f64, y: f64) {
@@ -476,7 +473,6 @@ impl Columns {
         self.g_m.push(g_m);
         self.g_u.push(g_u);
         self.y.push(y);
-        self.len += 1;
     }
 
     /// Pads the columns to a whole number of [`LANES`] with points far

@@ -397,6 +397,16 @@ impl Stations {
         (-self.up.1, self.up.0)
     }
 
+    /// Where `edge` (a line's unit normal and ρ) crosses the station lines,
+    /// px along [`Self::across`] before the bend: `a + b·t` at the station
+    /// `t` px up the axis, as `(a, b)`.
+    fn edge_across(&self, (n, rho): ((f32, f32), f32)) -> (f32, f32) {
+        let m = self.across();
+        let a = crossing(n, rho, self.mid, m);
+        let b = crossing(n, rho, (self.mid.0 + self.up.0, self.mid.1 + self.up.1), m) - a;
+        (a, b)
+    }
+
     /// The station `t` px up the axis: its point on the axis and where its
     /// cross line meets the left and the right edge line, px along
     /// [`Self::across`].
@@ -1658,12 +1668,10 @@ impl Pass {
         let st = c.stations();
         let (up, m) = (st.up, st.across());
         let cos_tol = (lines::SPREAD as f32 + 0.5).to_radians().cos();
-        // Each edge across the axis at t: a + b·t + bend·(t + t0)², from
-        // its line's crossings at t = 0 and t = 1.
-        let edge = |(n, rho): ((f32, f32), f32)| {
-            let a = crossing(n, rho, st.mid, m);
-            let b = crossing(n, rho, (st.mid.0 + up.0, st.mid.1 + up.1), m) - a;
-            (a, b, n)
+        // Each edge across the axis at t: a + b·t + bend·(t + t0)².
+        let edge = |e: ((f32, f32), f32)| {
+            let (a, b) = st.edge_across(e);
+            (a, b, e.0)
         };
         let edges = [edge(st.left), edge(st.right)];
         let (ox, oy) = (cx + st.mid.0, cy + st.mid.1);
@@ -1719,13 +1727,11 @@ impl Pass {
         let mut start = [c.left, c.right];
         if c.bend != 0.0 {
             let st = c.stations();
-            let m = st.across();
-            for (k, line) in [c.left, c.right].iter().enumerate() {
-                let (n, rho) = (line.normal(), line.rho);
-                let (nm, nu) = (n.0 * m.0 + n.1 * m.1, n.0 * st.up.0 + n.1 * st.up.1);
-                let a = (rho - (n.0 * st.mid.0 + n.1 * st.mid.1)) / nm + c.bend * c.bend_t0 * c.bend_t0;
-                let b = -nu / nm + 2.0 * c.bend * c.bend_t0;
-                if let Some(t) = bend::middle_row_tangent(st.mid, st.up, m, [a, b, c.bend], line.angle) {
+            for (k, (line, e)) in [(c.left, st.left), (c.right, st.right)].iter().enumerate() {
+                // a + b·t + bend·(t + t0)² as a parabola in t.
+                let (a, b) = st.edge_across(*e);
+                let (a, b) = (a + c.bend * c.bend_t0 * c.bend_t0, b + 2.0 * c.bend * c.bend_t0);
+                if let Some(t) = bend::middle_row_tangent(st.mid, st.up, st.across(), [a, b, c.bend], line.angle) {
                     start[k] = t;
                 }
             }
