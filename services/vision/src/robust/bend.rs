@@ -321,10 +321,6 @@ fn fit_rounds(
     let last_round = GROW_ROUNDS + if band.is_some() { TIGHT_TOL.len() } else { 0 };
     let band = band.unwrap_or(f64::MAX);
     while round < last_round {
-        if round == GROW_ROUNDS {
-            grown = span;
-            grown_c = model[0][2];
-        }
         // The tightening rounds measure the tangent from the points within
         // `band` rows of the middle row only: a parabola through a straight
         // leg and the elbow beyond it (a corner) would bend the tangent
@@ -369,6 +365,12 @@ fn fit_rounds(
             round + 1
         };
         last_count = count;
+        // The grown fit: the last growing round's (the tightening rounds
+        // that may follow are not judged for their bend).
+        if round == GROW_ROUNDS {
+            grown = span;
+            grown_c = model[0][2];
+        }
         // A candidate's band that shows no bend after the first rounds is
         // taken as straight (most are).
         if last_round == GROW_ROUNDS && round == EARLY_ROUND {
@@ -377,11 +379,6 @@ fn fit_rounds(
                 return None;
             }
         }
-    }
-    if last_round == GROW_ROUNDS {
-        // No tightening rounds: the grown fit is the last one.
-        grown = span;
-        grown_c = model[0][2];
     }
     if (2.0 * grown_c).abs() > MAX_CURVATURE {
         return None;
@@ -407,7 +404,7 @@ fn fit_rounds(
 /// points no round takes; scratch space reused between frames.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Corridor {
-    /// The plane's edge points, loaded once per frame.
+    /// The plane's edge points, loaded once per pass and frame.
     points: PointColumns,
     edges: [Columns; 2],
     /// Per edge point, whether the first test keeps it.

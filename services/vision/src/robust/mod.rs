@@ -1695,8 +1695,9 @@ impl Pass {
             let n = edges[k].2;
             let (qx, qy) = (n.0 - slope * up.0, n.1 - slope * up.1);
             let along = (p.gx * qx + p.gy * qy) / ((p.gx * p.gx + p.gy * p.gy) * (qx * qx + qy * qy)).sqrt().max(1e-9);
-            let rising = (c.sign > 0.0) == (k == 0);
-            if (rising && along >= cos_tol) || (!rising && along <= -cos_tol) {
+            // Towards +m on a rising edge, towards −m on a falling one.
+            let sense = if (c.sign > 0.0) == (k == 0) { 1.0 } else { -1.0 };
+            if sense * along >= cos_tol {
                 votes[k] += if d <= 0.5 { 2 } else { 1 };
             }
         }
