@@ -6,7 +6,8 @@
 //! writes the rows of `N` (default 300) frames of `SEED` to stdout.
 
 use pipetrack_common::geometry::angle_diff_deg;
-use pipetrack_vision::robust::{Candidate, RobustDetector};
+use pipetrack_eval::score::{judge, Outcome, Tolerance};
+use pipetrack_vision::robust::RobustDetector;
 use pipetrack_vision::VisionParams;
 
 fn main() {
@@ -26,48 +27,26 @@ fn main() {
     for (name, frame, truth) in pipetrack_eval::synthetic::synthetic_cases(n, seed) {
         let det = detector.detect(&frame.view(), None);
         let (w, h) = (frame.view().width(), frame.view().height());
-        let near_truth = |a: f64, o: f64, ta: f64, to: f64, da: f64, doff: f64| {
-            angle_diff_deg(a, ta).abs() <= da && (o - to).abs() <= doff
-        };
-        let det_hit = match truth.pipe {
-            Some((ta, Some(to))) => {
-                det.found && near_truth(det.angle_deg as f64, det.offset_px as f64, ta, to, 3.0, 12.0)
-            }
-            _ => false,
-        };
-        let same = |x: &Candidate, y: &Candidate| {
-            let l = |a: &pipetrack_vision::robust::LineHalf, b: &pipetrack_vision::robust::LineHalf| {
-                angle_diff_deg(a.angle as f64, b.angle as f64).abs() <= 3.0 && (a.rho - b.rho).abs() <= 4.0
-            };
-            l(&x.left, &y.left) && l(&x.right, &y.right)
-        };
+        let tol = Tolerance::SYNTHETIC;
+        let det_hit = matches!(judge(&det, truth.pipe, tol), Outcome::Hit { .. });
         for k in 0..detector.passes() {
             let cands = detector.candidates(k);
             for (i, c) in cands.iter().enumerate() {
                 let m = c.measure(w, h);
+                // Near the truth: within the synthetic tolerance of it.
                 let near = match (truth.pipe, m) {
-                    (Some((ta, Some(to))), Some(m)) => near_truth(m.angle_deg, m.offset_px, ta, to, 3.0, 12.0),
+                    (Some((ta, Some(to))), Some(m)) => {
+                        angle_diff_deg(m.angle_deg, ta).abs() <= tol.angle_deg
+                            && (m.offset_px - to).abs() <= tol.offset_px
+                    }
                     _ => false,
                 };
                 let support = if detector.passes() == 2 {
-                    detector
-                        .candidates(1 - k)
-                        .iter()
-                        .filter(|d| same(c, d))
-                        .map(|d| d.score)
-                        .fold(0.0, f32::max)
+                    detector.support(1 - k, c)
                 } else {
                     0.0
                 };
-                let twins = cands
-                    .iter()
-                    .filter(|d| {
-                        angle_diff_deg(d.left.angle as f64, c.left.angle as f64).abs() < 4.0
-                            && d.score >= 0.6 * c.score
-                            && (d.left.rho.min(d.right.rho) > c.left.rho.max(c.right.rho)
-                                || d.left.rho.max(d.right.rho) < c.left.rho.min(c.right.rho))
-                    })
-                    .count();
+                let twins = detector.twins(k, c);
                 println!(
                     "{seed},{name},{},{},{:.2},{:.2},{:.2},{:.2},{},{},{},{k},{i},{},{},{},{},{:.4},{:.3},{:.4},{:.4},{},{:.4},{:.4},{:.4},{},{:.4},{:.1},{:.1},{:.4},{:.1},{:.2},{:.4},{:.4},{},{:.4},{},{},{twins}",
                     truth.group,

@@ -525,6 +525,20 @@ impl RobustDetector {
         &self.passes[k].peaks
     }
 
+    /// The best score pass `k` gave a verified candidate on the same two
+    /// edges as `c` in the last frame (what [`RobustParams::cross_support`]
+    /// weighs; for diagnostics).
+    pub fn support(&self, k: usize, c: &Candidate) -> f32 {
+        self.passes[k].support_for(c)
+    }
+
+    /// How many verified candidates of pass `k` in the last frame are
+    /// twins of `c`: separate, parallel and nearly as good (the texture
+    /// test that scales a winner's confidence; for diagnostics).
+    pub fn twins(&self, k: usize, c: &Candidate) -> usize {
+        self.passes[k].twins(c)
+    }
+
     /// The tile grid pass `k` saw in the last frame: its lines' angle
     /// modulo 90°, in −90..0 (for diagnostics).
     pub fn tile_grid(&self, k: usize) -> Option<f32> {
@@ -699,6 +713,20 @@ impl Pass {
             .filter(|d| same(&d.left, &c.left) && same(&d.right, &c.right))
             .map(|d| d.score)
             .fold(0.0, f32::max)
+    }
+
+    /// How many of this pass's verified candidates are twins of `c`:
+    /// separate from it (not [`overlaps`]), parallel to it (left edges
+    /// within 4°) and scoring at least 0.6 of its score.
+    fn twins(&self, c: &Candidate) -> usize {
+        self.candidates[..self.verified]
+            .iter()
+            .filter(|d| {
+                !overlaps(d, c)
+                    && geometry::angle_diff_deg(d.left.angle as f64, c.left.angle as f64).abs() < 4.0
+                    && d.score >= 0.6 * c.score
+            })
+            .count()
     }
 
     /// [`search`](Self::search) with its own stage times.
@@ -1022,15 +1050,7 @@ impl Pass {
         // Texture: other separate pairs parallel to the winner and nearly as
         // good (ripples, a tile grid, lane stripes) mean the winner is
         // probably one of many.
-        let twins = verified
-            .iter()
-            .filter(|c| {
-                !overlaps(c, &chosen)
-                    && geometry::angle_diff_deg(c.left.angle as f64, chosen.left.angle as f64).abs() < 4.0
-                    && c.score >= 0.6 * chosen.score
-            })
-            .count();
-        chosen.confidence *= match twins {
+        chosen.confidence *= match self.twins(&chosen) {
             0 => 1.0,
             1 => 0.7,
             _ => 0.35,
