@@ -26,6 +26,9 @@ pub const SPREAD: i32 = 4;
 /// Number of angle bins (1° each, −90..=89).
 pub const ANGLES: usize = 180;
 
+/// Angle bins each edge point votes in.
+const WINDOW: usize = 2 * SPREAD as usize + 1;
+
 /// Which way the intensity steps across a line, looking along +n (to the right).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Polarity {
@@ -68,6 +71,14 @@ impl Peak {
 pub struct LineVoter {
     cos: Vec<f32>,
     sin: Vec<f32>,
+    /// `cos`, `sin` and each bin's first cell in a polarity's accumulator,
+    /// for bins 0..`ANGLES + WINDOW` with wrap-around (index i is bin
+    /// i mod `ANGLES`): a point's window is one contiguous slice of each.
+    cos_ext: Vec<f32>,
+    sin_ext: Vec<f32>,
+    row_ext: Vec<u32>,
+    /// Each point's first voted bin (scratch of [`vote`](Self::vote)).
+    first: Vec<u32>,
     /// `[polarity][angle][rho]`, flattened.
     acc: Vec<u16>,
     /// `acc` smoothed along ρ ([1, 2, 1], quarter votes).
@@ -84,24 +95,19 @@ pub struct LineVoter {
 /// A voter bin therefore differs from exact rounding only for gradients
 /// within 0.001° of a half-degree boundary. (0, 0) gives 0.
 pub fn gradient_angle_deg(gy: f32, gx: f32) -> f32 {
+    // Written with selects rather than early returns, so that a loop over
+    // many points vectorises.
     let (ax, ay) = (gx.abs(), gy.abs());
-    let (num, den) = if ay <= ax { (ay, ax) } else { (ax, ay) };
-    if den == 0.0 {
-        return 0.0;
-    }
-    let z = num / den;
+    let (num, den) = (ax.min(ay), ax.max(ay));
+    let z = if den == 0.0 { 0.0 } else { num / den };
     let z2 = z * z;
     let t = z
         * (0.999_977_26
             + z2 * (-0.332_623_47
                 + z2 * (0.193_543_46 + z2 * (-0.116_432_87 + z2 * (0.052_653_32 - z2 * 0.011_721_2)))));
-    let mut deg = t.to_degrees();
-    if ay > ax {
-        deg = 90.0 - deg;
-    }
-    if gx < 0.0 {
-        deg = 180.0 - deg;
-    }
+    let deg = t.to_degrees();
+    let deg = if ay > ax { 90.0 - deg } else { deg };
+    let deg = if gx < 0.0 { 180.0 - deg } else { deg };
     if gy < 0.0 {
         -deg
     } else {
@@ -119,6 +125,12 @@ impl LineVoter {
         let half_diag = ((width * width + height * height) as f32).sqrt() / 2.0;
         self.rho_half = half_diag.ceil() as i32 + 1;
         self.rhos = 2 * self.rho_half as usize + 1;
+        if self.row_ext.get(1) != Some(&(self.rhos as u32)) {
+            let ext = |i: usize| i % ANGLES;
+            self.cos_ext = (0..ANGLES + WINDOW).map(|i| self.cos[ext(i)]).collect();
+            self.sin_ext = (0..ANGLES + WINDOW).map(|i| self.sin[ext(i)]).collect();
+            self.row_ext = (0..ANGLES + WINDOW).map(|i| (ext(i) * self.rhos) as u32).collect();
+        }
         self.width = width;
         self.height = height;
         self.acc.clear();
@@ -153,10 +165,14 @@ impl LineVoter {
     /// offset by half the diagonal, so it is never negative here).
     pub fn vote(&mut self, points: &[EdgePoint]) {
         let (cx, cy) = ((self.width as f32 - 1.0) / 2.0, (self.height as f32 - 1.0) / 2.0);
-        let rhos = self.rhos;
         let half = self.rho_half as f32 + 0.5;
-        const WINDOW: usize = 2 * SPREAD as usize + 1;
-        for p in points {
+        let falling = (ANGLES * self.rhos) as u32;
+        // Each point's first voted bin, in 0..180 (its own bin, round half
+        // away from zero, minus SPREAD, wrapped: bin 180 is −90°), in one
+        // branch-free pass over the points; the window's bins wrap through
+        // the extended tables.
+        self.first.clear();
+        self.first.extend(points.iter().map(|p| {
             let a = gradient_angle_deg(p.gy, p.gx);
             let folded = if a >= 90.0 {
                 a - 180.0
@@ -165,22 +181,31 @@ impl LineVoter {
             } else {
                 a
             };
-            // First voted bin, in 0..180 (round half away from zero, then
-            // wrap: bin 180 is −90°).
-            let first = (folded.round() as i32 + 90 - SPREAD).rem_euclid(ANGLES as i32) as usize;
+            // −90 ≤ folded < 90: the bin before wrapping is in −SPREAD..=180−SPREAD.
+            let bin = folded.round() as i32 + 90 - SPREAD;
+            (if bin < 0 { bin + ANGLES as i32 } else { bin }) as u32
+        }));
+        for (p, &first) in points.iter().zip(&self.first) {
+            let first = first as usize;
             let (dx, dy) = (p.x - cx, p.y - cy);
-            for k in 0..WINDOW {
-                let mut bin = first + k;
-                if bin >= ANGLES {
-                    bin -= ANGLES;
-                }
-                let (c, s) = (self.cos[bin], self.sin[bin]);
+            let window = first..first + WINDOW;
+            let (cos, sin, rows) = (
+                &self.cos_ext[window.clone()],
+                &self.sin_ext[window.clone()],
+                &self.row_ext[window],
+            );
+            // The window's cells, computed lane-parallel, then counted.
+            let mut cells = [0u32; WINDOW];
+            for (k, cell) in cells.iter_mut().enumerate() {
+                let (c, s) = (cos[k], sin[k]);
                 let rho = dx * c + dy * s;
-                let pol = usize::from(p.gx * c + p.gy * s <= 0.0);
-                let r = (rho + half) as usize;
-                // No overflow: a cell counts points within one pixel of one
-                // line through the plane, far fewer than 65535.
-                self.acc[(pol * ANGLES + bin) * rhos + r] += 1;
+                let pol = u32::from(p.gx * c + p.gy * s <= 0.0);
+                *cell = pol * falling + rows[k] + (rho + half) as u32;
+            }
+            // No overflow: a cell counts points within one pixel of one
+            // line through the plane, far fewer than 65535.
+            for &cell in &cells {
+                self.acc[cell as usize] += 1;
             }
         }
     }
@@ -219,31 +244,39 @@ impl LineVoter {
         for pol in 0..2 {
             for a in 0..ANGLES {
                 let row = &self.smooth[(pol * ANGLES + a) * rhos..][..rhos];
-                for (r, &v) in row.iter().enumerate() {
-                    if (v as u32) < min_votes.max(1) {
+                // Almost every cell is below `min_votes`: skip 32 at a time.
+                let least = min_votes.clamp(1, u16::MAX as u32 + 1);
+                for (c, chunk) in row.chunks(32).enumerate() {
+                    if (chunk.iter().fold(0, |m, &v| m.max(v)) as u32) < least {
                         continue;
                     }
-                    let mut is_max = true;
-                    'n: for da in -1isize..=1 {
-                        for dr in -1isize..=1 {
-                            if da == 0 && dr == 0 {
-                                continue;
-                            }
-                            let u = at(pol, a as isize + da, r as isize + dr);
-                            let earlier = da < 0 || (da == 0 && dr < 0);
-                            if u > v || (u == v && earlier) {
-                                is_max = false;
-                                break 'n;
+                    for (j, &v) in chunk.iter().enumerate() {
+                        let r = 32 * c + j;
+                        if (v as u32) < least {
+                            continue;
+                        }
+                        let mut is_max = true;
+                        'n: for da in -1isize..=1 {
+                            for dr in -1isize..=1 {
+                                if da == 0 && dr == 0 {
+                                    continue;
+                                }
+                                let u = at(pol, a as isize + da, r as isize + dr);
+                                let earlier = da < 0 || (da == 0 && dr < 0);
+                                if u > v || (u == v && earlier) {
+                                    is_max = false;
+                                    break 'n;
+                                }
                             }
                         }
-                    }
-                    if is_max {
-                        out.push(Peak {
-                            angle_bin: a,
-                            rho: r as f32 - self.rho_half as f32,
-                            polarity: if pol == 0 { Polarity::Rising } else { Polarity::Falling },
-                            votes: v as u32,
-                        });
+                        if is_max {
+                            out.push(Peak {
+                                angle_bin: a,
+                                rho: r as f32 - self.rho_half as f32,
+                                polarity: if pol == 0 { Polarity::Rising } else { Polarity::Falling },
+                                votes: v as u32,
+                            });
+                        }
                     }
                 }
             }

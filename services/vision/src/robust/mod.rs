@@ -435,7 +435,10 @@ pub struct RobustDetector {
     passes: [Pass; 2],
     /// Runs the second pass beside the first (`None`: one after the other).
     worker: Option<worker::PassWorker>,
-    samples: Vec<f32>,
+    /// Scratch of the projections' choice, and the frame's 2×2 block sums
+    /// both passes project and sample.
+    scratch: project::Scratch,
+    sums: project::BlockSums,
     /// How many passes ran on the last frame, and which one won.
     used: usize,
     chosen: usize,
@@ -567,7 +570,8 @@ impl RobustDetector {
             ..Default::default()
         };
         let mut laps = Laps::start();
-        let projections = project::choose_projections(frame, &mut self.samples);
+        let projections = project::choose_projections(frame, &mut self.scratch);
+        self.sums.compute(frame);
         self.used = if frame.meta().format == PixelFormat::Gray8 {
             1
         } else {
@@ -579,13 +583,14 @@ impl RobustDetector {
             .filter(|h| h.valid)
             .map(|h| half_res_hint(h, frame.width(), frame.height()));
         let params = &self.params;
-        let search = |pass: &mut Pass, projection: &project::Projection| pass.run(params, frame, projection, hint_half);
+        let sums = &self.sums;
+        let search = |pass: &mut Pass, projection: &project::Projection| pass.run(params, sums, projection, hint_half);
         let [first, second] = &mut self.passes;
         let results = match (&mut self.worker, self.used) {
             (Some(worker), 2) => {
                 let (a, b) = worker.join(
                     || search(first, &projections[0]),
-                    worker::Job::new(second, params, frame, projections[1], hint_half),
+                    worker::Job::new(second, params, sums, projections[1], hint_half),
                 );
                 [Some(a), Some(b)]
             }
@@ -733,13 +738,13 @@ impl Pass {
     fn run(
         &mut self,
         params: &RobustParams,
-        frame: &Frame,
+        sums: &project::BlockSums,
         projection: &project::Projection,
         hint: Option<HintHalf>,
     ) -> (Option<Candidate>, StageTimings) {
         let mut laps = Laps::start();
         self.verified = 0;
-        let found = self.search(params, frame, projection, hint, &mut laps);
+        let found = self.search(params, sums, projection, hint, &mut laps);
         (found, laps.timings)
     }
 
@@ -747,12 +752,12 @@ impl Pass {
     fn search(
         &mut self,
         params: &RobustParams,
-        frame: &Frame,
+        sums: &project::BlockSums,
         projection: &project::Projection,
         hint: Option<HintHalf>,
         laps: &mut Laps,
     ) -> Option<Candidate> {
-        project::project_downsample(frame, projection, &mut self.proj);
+        project::project_downsample(sums, projection, &mut self.proj);
         laps.lap(Stage::Gray);
         let (w, h) = (self.proj.width(), self.proj.height());
         if w < 8 || h < 8 {
@@ -789,7 +794,7 @@ impl Pass {
             params,
             hint,
             &Raw {
-                blocks: project::BlockSampler::new(frame, projection),
+                blocks: project::BlockSampler::new(sums, projection),
             },
         );
         laps.lap(Stage::Pick);

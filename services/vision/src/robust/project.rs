@@ -45,7 +45,7 @@ pub struct Projection {
 /// weights). Flat frames (no colour difference anywhere) fall back to luma-like
 /// equal weights.
 pub fn choose_projection(frame: &Frame) -> Projection {
-    choose_projections(frame, &mut Vec::new())[0]
+    choose_projections(frame, &mut Scratch::default())[0]
 }
 
 /// The first and the second principal directions of the colour differences
@@ -57,64 +57,73 @@ pub fn choose_projection(frame: &Frame) -> Projection {
 /// interquartile range / 1.349 of the projected grid samples (at least
 /// [`MIN_STD`]), so marine snow and a few bright or dark blobs do not shrink
 /// the pipe's contrast. `samples` is scratch space, reused between frames.
-pub fn choose_projections(frame: &Frame, samples: &mut Vec<f32>) -> [Projection; 2] {
+pub fn choose_projections(frame: &Frame, scratch: &mut Scratch) -> [Projection; 2] {
     let (w, h) = (frame.width(), frame.height());
     let bpp = frame.meta().format.bytes_per_pixel();
-    // Sums for the difference covariance (6 unique entries) and value stats.
-    let mut dsum = [0f64; 6];
-    let mut nd = 0f64;
+    // The grid's pixels, gathered once into planes (R, G, B; one plane for
+    // gray frames), row-major.
+    let (cols, rows) = (w.div_ceil(GRID), h.div_ceil(GRID));
     let order = channel_order(frame.meta().format);
-    let px = |row: &[u8], x: usize| -> [f64; 3] {
-        if bpp == 1 {
-            let v = row[x] as f64;
-            [v, v, v]
-        } else {
-            let p = &row[x * 3..x * 3 + 3];
-            [p[order[0]] as f64, p[order[1]] as f64, p[order[2]] as f64]
+    let planes = if bpp == 1 { 1 } else { 3 };
+    for (c, plane) in scratch.grid.iter_mut().enumerate() {
+        plane.clear();
+        if c >= planes {
+            continue;
         }
-    };
-    let mut y = 0;
-    while y < h {
-        let row = frame.row(y);
-        let below = (y + GRID < h).then(|| frame.row(y + GRID));
-        let mut x = 0;
-        while x < w {
-            let c = px(row, x);
-            if x + GRID < w {
-                let r = px(row, x + GRID);
-                accumulate_sq(&mut dsum, &[r[0] - c[0], r[1] - c[1], r[2] - c[2]]);
-                nd += 1.0;
+        for y in (0..h).step_by(GRID) {
+            let row = frame.row(y);
+            if bpp == 1 {
+                plane.extend(row.iter().step_by(GRID));
+            } else {
+                plane.extend(row.chunks_exact(3 * GRID).map(|p| p[order[c]]));
+                // The last grid pixel of a row that is not a whole group.
+                if w % GRID != 0 {
+                    plane.push(row[3 * (GRID * (cols - 1)) + order[c]]);
+                }
             }
-            if let Some(b) = below {
-                let d = px(b, x);
-                accumulate_sq(&mut dsum, &[d[0] - c[0], d[1] - c[1], d[2] - c[2]]);
-                nd += 1.0;
-            }
-            x += GRID;
         }
-        y += GRID;
     }
+    let channel = |c: usize| -> &[u8] { &scratch.grid[if planes == 1 { 0 } else { c }] };
     let gray = [1.0 / 3f32.sqrt(); 3];
-    let (first, second) = if bpp == 1 || nd == 0.0 {
+    let (first, second) = if bpp == 1 {
         (gray, gray)
     } else {
-        let d = dsum.map(|s| s / nd);
-        let v1 = principal_direction(&d);
-        (v1, second_direction(&d, &v1))
-    };
-    let mut make = |weights: [f32; 3]| {
-        samples.clear();
-        let mut y = 0;
-        while y < h {
-            let row = frame.row(y);
-            let mut x = 0;
-            while x < w {
-                let c = px(row, x);
-                samples.push((weights[0] as f64 * c[0] + weights[1] as f64 * c[1] + weights[2] as f64 * c[2]) as f32);
-                x += GRID;
+        // Sums for the difference covariance (6 unique entries) over the
+        // pairs of grid pixels side by side and one above the other. Every
+        // term is a product of two differences of bytes, so the sums are
+        // integers far below 2^53: summed exactly in integers and converted
+        // once, they equal any f64 summation of them.
+        let mut dsum = [0i64; 6];
+        let (mut nd, g) = (0usize, [channel(0), channel(1), channel(2)]);
+        for j in (0..rows).filter(|_| cols > 0) {
+            let row = |c: usize, j: usize| &g[c][j * cols..][..cols];
+            let here = [row(0, j), row(1, j), row(2, j)];
+            let right = [&here[0][1..], &here[1][1..], &here[2][1..]];
+            add_difference_products(here, right, &mut dsum);
+            nd += cols - 1;
+            if j + 1 < rows {
+                add_difference_products(here, [row(0, j + 1), row(1, j + 1), row(2, j + 1)], &mut dsum);
+                nd += cols;
             }
-            y += GRID;
         }
+        if nd == 0 {
+            (gray, gray)
+        } else {
+            let d = dsum.map(|s| s as f64 / nd as f64);
+            let v1 = principal_direction(&d);
+            (v1, second_direction(&d, &v1))
+        }
+    };
+    let (g, samples) = ([channel(0), channel(1), channel(2)], &mut scratch.samples);
+    let mut make = |weights: [f32; 3]| {
+        let k = weights.map(f64::from);
+        samples.clear();
+        samples.extend(
+            g[0].iter()
+                .zip(g[1])
+                .zip(g[2])
+                .map(|((&r, &gr), &b)| (k[0] * r as f64 + k[1] * gr as f64 + k[2] * b as f64) as f32),
+        );
         let (q1, med, q3) = quartiles(samples);
         Projection {
             weights,
@@ -123,6 +132,44 @@ pub fn choose_projections(frame: &Frame, samples: &mut Vec<f32>) -> [Projection;
         }
     };
     [make(first), make(second)]
+}
+
+/// Scratch space of [`choose_projections`], reused between frames.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    /// The sampling grid's pixels, one plane per channel (R, G, B).
+    grid: [Vec<u8>; 3],
+    /// The projected grid values.
+    samples: Vec<f32>,
+}
+
+/// Adds to `s` the products (xx, xy, xz, yy, yz, zz) of the channel
+/// differences `b − a`, over the pixels of the shorter of the two (each a
+/// row of the three channel planes).
+fn add_difference_products(a: [&[u8]; 3], b: [&[u8]; 3], s: &mut [i64; 6]) {
+    let n = a[0].len().min(b[0].len());
+    // In i32 a block at a time: BLOCK · 2 · 255² < 2^31.
+    const BLOCK: usize = 8192;
+    for start in (0..n).step_by(BLOCK) {
+        let end = (start + BLOCK).min(n);
+        let [a0, a1, a2] = a.map(|p| &p[start..end]);
+        let [b0, b1, b2] = b.map(|p| &p[start..end]);
+        let mut t = [0i32; 6];
+        for i in 0..end - start {
+            let d0 = b0[i] as i32 - a0[i] as i32;
+            let d1 = b1[i] as i32 - a1[i] as i32;
+            let d2 = b2[i] as i32 - a2[i] as i32;
+            t[0] += d0 * d0;
+            t[1] += d0 * d1;
+            t[2] += d0 * d2;
+            t[3] += d1 * d1;
+            t[4] += d1 * d2;
+            t[5] += d2 * d2;
+        }
+        for (s, t) in s.iter_mut().zip(t) {
+            *s += t as i64;
+        }
+    }
 }
 
 /// The values of rank ⌊n/4⌋, ⌊n/2⌋ and ⌊3n/4⌋ (0-based, ascending) of the
@@ -177,42 +224,100 @@ fn second_direction(c: &[f64; 6], v1: &[f32; 3]) -> [f32; 3] {
     v.map(|x| x as f32)
 }
 
-/// Reads the projected value (before normalisation and clamping, so in the
-/// frame's own grey levels) of the 2×2 block behind a half-resolution
-/// pixel: the weighted sum of its four pixels' channels over 4. The frame's
-/// layout and the weights are looked up once, at [`BlockSampler::new`], so
-/// that the detector's many point samples cost only the reads.
-pub struct BlockSampler<'a> {
-    data: &'a [u8],
-    stride: usize,
-    bpp: usize,
-    /// Weight of each byte of a pixel (one byte for gray, the weights'
-    /// sum), divided by 4.
-    k: [f32; 3],
-    /// Half-resolution size: blocks whose 2×2 pixels lie in the frame.
+/// The sums of each 2×2 block of a frame, channel by channel in the frame's
+/// byte order (one plane for gray frames): ⌊W/2⌋ × ⌊H/2⌋ blocks (an odd
+/// last column or row is dropped). Computed once per frame and shared by
+/// both passes' projections ([`project_downsample`]) and point samples
+/// ([`BlockSampler`]), so the frame's interleaved bytes are read once.
+#[derive(Clone, Debug, Default)]
+pub struct BlockSums {
+    /// One plane per byte of a pixel, row-major, ⌊W/2⌋ per row.
+    sums: [Vec<u16>; 3],
+    planes: usize,
+    format: Option<PixelFormat>,
     w_half: usize,
     h_half: usize,
 }
 
-impl<'a> BlockSampler<'a> {
-    /// The sampler of `frame` projected with `p`.
-    pub fn new(frame: &Frame<'a>, p: &Projection) -> Self {
+impl BlockSums {
+    /// Fills the sums of `frame`'s blocks (reusing the planes).
+    pub fn compute(&mut self, frame: &Frame) {
+        let (w2, h2) = (frame.width() / 2, frame.height() / 2);
         let bpp = frame.meta().format.bytes_per_pixel();
-        let mut k = [0f32; 3];
-        if bpp == 1 {
-            k[0] = (p.weights[0] + p.weights[1] + p.weights[2]) / 4.0;
-        } else {
-            for (ch, &pos) in channel_order(frame.meta().format).iter().enumerate() {
-                k[pos] = p.weights[ch] / 4.0;
+        (self.w_half, self.h_half) = (w2, h2);
+        self.format = Some(frame.meta().format);
+        self.planes = if bpp == 1 { 1 } else { 3 };
+        for (c, plane) in self.sums.iter_mut().enumerate() {
+            plane.clear();
+            plane.resize(if c < self.planes { w2 * h2 } else { 0 }, 0);
+        }
+        if w2 == 0 {
+            return;
+        }
+        let [p0, p1, p2] = &mut self.sums;
+        for y in 0..h2 {
+            let (r0, r1) = (frame.row(2 * y), frame.row(2 * y + 1));
+            if bpp == 1 {
+                let out = &mut p0[y * w2..][..w2];
+                for ((o, a), b) in out.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
+                    *o = a[0] as u16 + a[1] as u16 + b[0] as u16 + b[1] as u16;
+                }
+            } else {
+                let (o0, o1, o2) = (
+                    &mut p0[y * w2..][..w2],
+                    &mut p1[y * w2..][..w2],
+                    &mut p2[y * w2..][..w2],
+                );
+                let blocks = r0.chunks_exact(6).zip(r1.chunks_exact(6));
+                for ((((a, b), s0), s1), s2) in blocks.zip(o0.iter_mut()).zip(o1.iter_mut()).zip(o2.iter_mut()) {
+                    *s0 = a[0] as u16 + a[3] as u16 + b[0] as u16 + b[3] as u16;
+                    *s1 = a[1] as u16 + a[4] as u16 + b[1] as u16 + b[4] as u16;
+                    *s2 = a[2] as u16 + a[5] as u16 + b[2] as u16 + b[5] as u16;
+                }
             }
         }
+    }
+
+    /// Half-resolution size (blocks across, blocks down).
+    pub fn size(&self) -> (usize, usize) {
+        (self.w_half, self.h_half)
+    }
+
+    /// The weight of each plane (byte position of a pixel) for `p`, times
+    /// `scale`: gray frames weigh their one plane by the weights' sum.
+    fn plane_weights(&self, p: &Projection, scale: f32) -> [f32; 3] {
+        let mut k = [0f32; 3];
+        match self.format {
+            Some(PixelFormat::Gray8) => k[0] = (p.weights[0] + p.weights[1] + p.weights[2]) * scale,
+            Some(format) => {
+                // order[ch] is the byte position of channel ch (R, G, B).
+                for (ch, &pos) in channel_order(format).iter().enumerate() {
+                    k[pos] = p.weights[ch] * scale;
+                }
+            }
+            None => {}
+        }
+        k
+    }
+}
+
+/// Reads the projected value (before normalisation and clamping, so in the
+/// frame's own grey levels) of the 2×2 block behind a half-resolution
+/// pixel: the weighted sum of its four pixels' channels over 4. The planes'
+/// weights are worked out once, at [`BlockSampler::new`], so that the
+/// detector's many point samples cost only the reads.
+pub struct BlockSampler<'a> {
+    sums: &'a BlockSums,
+    /// Weight of each plane (one for gray, the weights' sum), divided by 4.
+    k: [f32; 3],
+}
+
+impl<'a> BlockSampler<'a> {
+    /// The sampler of the frame behind `sums`, projected with `p`.
+    pub fn new(sums: &'a BlockSums, p: &Projection) -> Self {
         BlockSampler {
-            data: frame.data(),
-            stride: frame.meta().stride as usize,
-            bpp,
-            k,
-            w_half: frame.width() / 2,
-            h_half: frame.height() / 2,
+            k: sums.plane_weights(p, 0.25),
+            sums,
         }
     }
 
@@ -220,23 +325,18 @@ impl<'a> BlockSampler<'a> {
     /// the block's last column or row is outside the frame.
     #[inline]
     pub fn at(&self, xh: usize, yh: usize) -> Option<f32> {
-        if xh >= self.w_half || yh >= self.h_half {
+        let s = self.sums;
+        if xh >= s.w_half || yh >= s.h_half {
             return None;
         }
-        let (x, y) = (2 * xh, 2 * yh);
-        let (r0, r1) = (y * self.stride + x * self.bpp, (y + 1) * self.stride + x * self.bpp);
-        let b = self.bpp;
-        let sum = if b == 1 {
-            let d = self.data;
-            (d[r0] as f32 + d[r0 + 1] as f32 + d[r1] as f32 + d[r1 + 1] as f32) * self.k[0]
-        } else {
-            let (a, c) = (&self.data[r0..r0 + 2 * b], &self.data[r1..r1 + 2 * b]);
-            let mut sum = 0.0;
-            for (i, &k) in self.k.iter().enumerate() {
-                sum += k * (a[i] as f32 + a[b + i] as f32 + c[i] as f32 + c[b + i] as f32);
-            }
-            sum
-        };
+        let i = yh * s.w_half + xh;
+        if s.planes == 1 {
+            return Some(s.sums[0][i] as f32 * self.k[0]);
+        }
+        let mut sum = 0.0;
+        for (plane, &k) in s.sums.iter().zip(&self.k) {
+            sum += k * plane[i] as f32;
+        }
         Some(sum)
     }
 }
@@ -247,17 +347,6 @@ fn channel_order(format: PixelFormat) -> [usize; 3] {
         PixelFormat::Bgr8 => [2, 1, 0],
         _ => [0, 1, 2],
     }
-}
-
-/// Adds the outer product of `v` with itself to the 6 unique entries
-/// (xx, xy, xz, yy, yz, zz).
-fn accumulate_sq(s: &mut [f64; 6], v: &[f64; 3]) {
-    s[0] += v[0] * v[0];
-    s[1] += v[0] * v[1];
-    s[2] += v[0] * v[2];
-    s[3] += v[1] * v[1];
-    s[4] += v[1] * v[2];
-    s[5] += v[2] * v[2];
 }
 
 fn mat_vec(c: &[f64; 6], v: &[f64; 3]) -> [f64; 3] {
@@ -286,50 +375,32 @@ fn principal_direction(c: &[f64; 6]) -> [f32; 3] {
     v.map(|x| x as f32)
 }
 
-/// Projects `frame` with `p` and downsamples it 2×2 into `dst`
+/// Projects the frame behind `sums` with `p` at half resolution into `dst`
 /// (⌊W/2⌋ × ⌊H/2⌋; an odd last column or row is dropped).
 ///
 /// Each output pixel is `clamp(round(128 + (Σ_c w_c·mean_c − mean)·TARGET_STD/std), 0, 255)`
 /// where `mean_c` is channel c's mean over the 2×2 block; computed in 16.16
 /// fixed point (weights rounded to 1/65536 after folding in the scale).
-pub fn project_downsample(frame: &Frame, p: &Projection, dst: &mut Plane) {
-    let (w2, h2) = (frame.width() / 2, frame.height() / 2);
+pub fn project_downsample(sums: &BlockSums, p: &Projection, dst: &mut Plane) {
+    let (w2, h2) = sums.size();
     dst.reset(w2, h2);
     if w2 == 0 || h2 == 0 {
         return;
     }
     let gain = TARGET_STD / p.std.max(1.0);
-    // Scale per channel for a 2×2 *sum* (hence /4), in 16.16 fixed point.
+    // Scale per plane for a 2×2 *sum* (hence /4), in 16.16 fixed point.
     let fix = |v: f32| (v * 65536.0).round() as i32;
-    let bpp = frame.meta().format.bytes_per_pixel();
-    let order = channel_order(frame.meta().format);
-    let mut k = [0i32; 3];
-    if bpp == 1 {
-        let sum_w = p.weights.iter().sum::<f32>();
-        k[0] = fix(sum_w * gain / 4.0);
-    } else {
-        // order[ch] is the byte position of channel ch (R, G, B) in a pixel.
-        for (ch, &pos) in order.iter().enumerate() {
-            k[pos] = fix(p.weights[ch] * gain / 4.0);
-        }
-    }
+    let k = sums.plane_weights(p, gain / 4.0).map(fix);
     let bias = fix(128.0 - p.mean * gain) + (1 << 15);
-    for y in 0..h2 {
-        let r0 = frame.row(2 * y);
-        let r1 = frame.row(2 * y + 1);
-        let out = dst.row_mut(y);
-        if bpp == 1 {
-            for (x, o) in out.iter_mut().enumerate() {
-                let s = r0[2 * x] as i32 + r0[2 * x + 1] as i32 + r1[2 * x] as i32 + r1[2 * x + 1] as i32;
-                *o = ((s * k[0] + bias) >> 16).clamp(0, 255) as u8;
-            }
-        } else {
-            for ((o, a), b) in out.iter_mut().zip(r0.chunks_exact(6)).zip(r1.chunks_exact(6)) {
-                let s0 = a[0] as i32 + a[3] as i32 + b[0] as i32 + b[3] as i32;
-                let s1 = a[1] as i32 + a[4] as i32 + b[1] as i32 + b[4] as i32;
-                let s2 = a[2] as i32 + a[5] as i32 + b[2] as i32 + b[5] as i32;
-                *o = ((s0 * k[0] + s1 * k[1] + s2 * k[2] + bias) >> 16).clamp(0, 255) as u8;
-            }
+    let out = dst.data_mut();
+    if sums.planes == 1 {
+        for (o, &s) in out.iter_mut().zip(&sums.sums[0]) {
+            *o = ((s as i32 * k[0] + bias) >> 16).clamp(0, 255) as u8;
+        }
+    } else {
+        let [s0, s1, s2] = &sums.sums;
+        for (((o, &a), &b), &c) in out.iter_mut().zip(s0).zip(s1).zip(s2) {
+            *o = ((a as i32 * k[0] + b as i32 * k[1] + c as i32 * k[2] + bias) >> 16).clamp(0, 255) as u8;
         }
     }
 }
@@ -338,6 +409,15 @@ pub fn project_downsample(frame: &Frame, p: &Projection, dst: &mut Plane) {
 mod tests {
     use super::*;
     use pipetrack_common::FrameBuf;
+
+    /// `f` projected with `p` at half resolution.
+    fn downsample(f: &FrameBuf, p: &Projection) -> Plane {
+        let mut sums = BlockSums::default();
+        sums.compute(&f.view());
+        let mut d = Plane::default();
+        project_downsample(&sums, p, &mut d);
+        d
+    }
 
     /// A frame whose left half is one colour and right half another.
     fn two_tone(a: [u8; 3], b: [u8; 3], format: PixelFormat) -> FrameBuf {
@@ -371,9 +451,7 @@ mod tests {
         let b = two_tone([200, 40, 10], [20, 90, 120], PixelFormat::Bgr8);
         let (pa, pb) = (choose_projection(&a.view()), choose_projection(&b.view()));
         assert_eq!(pa, pb);
-        let (mut da, mut db) = (Plane::default(), Plane::default());
-        project_downsample(&a.view(), &pa, &mut da);
-        project_downsample(&b.view(), &pb, &mut db);
+        let (da, db) = (downsample(&a, &pa), downsample(&b, &pb));
         assert_eq!(da, db);
         assert_eq!((da.width(), da.height()), (32, 16));
     }
@@ -382,8 +460,7 @@ mod tests {
     fn output_is_normalised_around_128() {
         let f = two_tone([10, 10, 10], [30, 30, 30], PixelFormat::Rgb8);
         let p = choose_projection(&f.view());
-        let mut d = Plane::default();
-        project_downsample(&f.view(), &p, &mut d);
+        let d = downsample(&f, &p);
         let (lo, hi) = (d.get(0, 0) as i32, d.get(31, 0) as i32);
         // Two equal halves: the (upper) median is the bright half, which maps
         // to 128; the dark half is one interquartile range (1.349 σ) below.
@@ -395,8 +472,7 @@ mod tests {
     fn odd_sizes_drop_the_last_column_and_row() {
         let f = FrameBuf::from_vec(5, 3, PixelFormat::Gray8, vec![7; 15]).unwrap();
         let p = choose_projection(&f.view());
-        let mut d = Plane::default();
-        project_downsample(&f.view(), &p, &mut d);
+        let d = downsample(&f, &p);
         assert_eq!((d.width(), d.height()), (2, 1));
         // A flat frame maps to mid-grey.
         assert!(d.data().iter().all(|&v| v == 128), "{:?}", d.data());
@@ -427,8 +503,9 @@ mod tests {
                 }
             }
             let f = FrameBuf::from_vec(w as u32, h as u32, format, data).unwrap();
-            let view = f.view();
-            let s = BlockSampler::new(&view, &p);
+            let mut sums = BlockSums::default();
+            sums.compute(&f.view());
+            let s = BlockSampler::new(&sums, &p);
             for (xh, yh) in [(0usize, 0usize), (1, 0)] {
                 let mut want = 0.0;
                 for (x, y) in [(2 * xh, 0), (2 * xh + 1, 0), (2 * xh, 1), (2 * xh + 1, 1)] {
@@ -444,6 +521,104 @@ mod tests {
             // The odd last column and row have no full block.
             assert_eq!(s.at(2, 0), None, "{format:?}");
             assert_eq!(s.at(0, 1), None, "{format:?}");
+        }
+    }
+
+    /// The projections as first written: every grid pixel read from the
+    /// frame in f64, the difference covariance summed in f64.
+    fn direct_projections(frame: &Frame) -> [Projection; 2] {
+        let (w, h) = (frame.width(), frame.height());
+        let bpp = frame.meta().format.bytes_per_pixel();
+        let order = channel_order(frame.meta().format);
+        let px = |y: usize, x: usize| -> [f64; 3] {
+            let row = frame.row(y);
+            if bpp == 1 {
+                [row[x] as f64; 3]
+            } else {
+                [0, 1, 2].map(|c| row[3 * x + order[c]] as f64)
+            }
+        };
+        let (mut d, mut nd) = ([0f64; 6], 0f64);
+        let mut add = |a: [f64; 3], b: [f64; 3]| {
+            let v = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let terms = [
+                v[0] * v[0],
+                v[0] * v[1],
+                v[0] * v[2],
+                v[1] * v[1],
+                v[1] * v[2],
+                v[2] * v[2],
+            ];
+            for (s, t) in d.iter_mut().zip(terms) {
+                *s += t;
+            }
+            nd += 1.0;
+        };
+        for y in (0..h).step_by(GRID) {
+            for x in (0..w).step_by(GRID) {
+                if x + GRID < w {
+                    add(px(y, x), px(y, x + GRID));
+                }
+                if y + GRID < h {
+                    add(px(y, x), px(y + GRID, x));
+                }
+            }
+        }
+        let gray = [1.0 / 3f32.sqrt(); 3];
+        let (v1, v2) = if bpp == 1 || nd == 0.0 {
+            (gray, gray)
+        } else {
+            let c = d.map(|s| s / nd);
+            let v1 = principal_direction(&c);
+            (v1, second_direction(&c, &v1))
+        };
+        [v1, v2].map(|weights| {
+            let mut v = Vec::new();
+            for y in (0..h).step_by(GRID) {
+                for x in (0..w).step_by(GRID) {
+                    let c = px(y, x);
+                    v.push((weights[0] as f64 * c[0] + weights[1] as f64 * c[1] + weights[2] as f64 * c[2]) as f32);
+                }
+            }
+            let (q1, med, q3) = quartiles(&mut v);
+            Projection {
+                weights,
+                mean: med,
+                std: ((q3 - q1) / 1.349).max(MIN_STD),
+            }
+        })
+    }
+
+    #[test]
+    fn projections_equal_the_direct_computation_at_every_size_and_format() {
+        // Sizes whose width is and is not a multiple of the grid (the last
+        // grid column of a row), down to one pixel; pseudo-random colours.
+        let mut scratch = Scratch::default();
+        for (w, h) in [(1usize, 1usize), (4, 4), (5, 3), (7, 9), (13, 6), (16, 17), (61, 47)] {
+            for format in [PixelFormat::Rgb8, PixelFormat::Bgr8, PixelFormat::Gray8] {
+                let n = w * h * format.bytes_per_pixel();
+                let data = (0..n).map(|i| ((i * 2_654_435_761) >> 7) as u8).collect();
+                let f = FrameBuf::from_vec(w as u32, h as u32, format, data).unwrap();
+                let got = choose_projections(&f.view(), &mut scratch);
+                assert_eq!(got, direct_projections(&f.view()), "{w}×{h} {format:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn block_sums_hold_each_blocks_byte_sums() {
+        // 5×3: two whole blocks across, one down; the odd column and row go.
+        let data: Vec<u8> = (0..5 * 3 * 3).map(|i| (i * 7 % 251) as u8).collect();
+        let f = FrameBuf::from_vec(5, 3, PixelFormat::Rgb8, data.clone()).unwrap();
+        let mut sums = BlockSums::default();
+        sums.compute(&f.view());
+        assert_eq!(sums.size(), (2, 1));
+        for xh in 0..2 {
+            for byte in 0..3 {
+                let at = |x: usize, y: usize| data[(y * 5 + x) * 3 + byte] as u16;
+                let want = at(2 * xh, 0) + at(2 * xh + 1, 0) + at(2 * xh, 1) + at(2 * xh + 1, 1);
+                assert_eq!(sums.sums[byte][xh], want, "block {xh} byte {byte}");
+            }
         }
     }
 

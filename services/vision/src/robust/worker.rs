@@ -1,7 +1,7 @@
 //! The second colour pass on a thread of its own.
 //!
 //! The two passes of [`RobustDetector`](super::RobustDetector) share nothing
-//! but read-only inputs (the frame, the parameters, the hint), so they can
+//! but read-only inputs (the frame's block sums, the parameters, the hint), so they can
 //! run side by side. A pool such as rayon's queues every job on a heap
 //! block, which breaks the detector's rule of no allocation per frame; this
 //! is the one-job version: one long-lived thread, a one-slot channel each
@@ -21,9 +21,10 @@ use std::panic::{self, AssertUnwindSafe};
 use std::thread::JoinHandle;
 
 use crossbeam::channel::{bounded, Receiver, Sender};
-use pipetrack_common::{Frame, StageTimings};
+use pipetrack_common::StageTimings;
 
-use super::{project::Projection, Candidate, HintHalf, Pass, RobustParams};
+use super::project::{BlockSums, Projection};
+use super::{Candidate, HintHalf, Pass, RobustParams};
 
 /// What a pass returns: its best candidate and its stage times.
 pub(super) type PassResult = (Option<Candidate>, StageTimings);
@@ -33,7 +34,7 @@ pub(super) type PassResult = (Option<Candidate>, StageTimings);
 pub(super) struct Job {
     pass: *mut Pass,
     params: *const RobustParams,
-    frame: *const Frame<'static>,
+    sums: *const BlockSums,
     projection: Projection,
     hint: Option<HintHalf>,
 }
@@ -44,18 +45,18 @@ pub(super) struct Job {
 unsafe impl Send for Job {}
 
 impl Job {
-    /// The job of running `pass` on `frame` with `projection`.
+    /// The job of running `pass` on the frame behind `sums` with `projection`.
     pub(super) fn new(
         pass: &mut Pass,
         params: &RobustParams,
-        frame: &Frame,
+        sums: &BlockSums,
         projection: Projection,
         hint: Option<HintHalf>,
     ) -> Self {
         Job {
             pass,
             params,
-            frame: (frame as *const Frame<'_>).cast::<Frame<'static>>(),
+            sums,
             projection,
             hint,
         }
@@ -68,8 +69,8 @@ impl Job {
     /// anyone else (the caller is waiting in `join`).
     unsafe fn run(&self) -> PassResult {
         // SAFETY: see the function's contract.
-        let (pass, params, frame) = unsafe { (&mut *self.pass, &*self.params, &*self.frame) };
-        pass.run(params, frame, &self.projection, self.hint)
+        let (pass, params, sums) = unsafe { (&mut *self.pass, &*self.params, &*self.sums) };
+        pass.run(params, sums, &self.projection, self.hint)
     }
 }
 
