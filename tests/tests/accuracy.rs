@@ -4,8 +4,9 @@
 //! on the synthetic standard set, `robust` hits ≥ 95 % of pipe frames
 //! (|angle error| ≤ 3°, |offset error| ≤ 12 px) with ≤ 5 % false detections;
 //! on the real photos, every pipe found and no lane stripe reported. The
-//! detector does not meet them yet (see the README's accuracy table), so
-//! these tests hold what it *does* achieve, level by level, as a floor that
+//! photos' target is met and asserted; the synthetic one is not met yet (see
+//! the README's accuracy table), so these tests hold what it *does* achieve
+//! there, level by level, as a floor that
 //! a change may not break, and assert the comparisons that matter: `robust`
 //! is far better than the source chain on the same frames.
 
@@ -98,7 +99,7 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
 }
 
 #[test]
-fn robust_on_the_real_photos_reports_no_wrong_pipe_and_no_lane_stripe() {
+fn robust_on_the_real_photos_finds_every_pipe_and_no_lane_stripe() {
     let labels = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/real/labels.csv");
     let cases: Vec<_> = synthetic::labelled_cases(&labels)
         .unwrap()
@@ -125,14 +126,14 @@ fn robust_on_the_real_photos_reports_no_wrong_pipe_and_no_lane_stripe() {
         .map(describe)
         .collect();
     assert!(wrong.is_empty(), "wrong answers:\n{}", wrong.join("\n"));
-    // Found so far: 9 of the 10 pipe photos; the TV news still (a fouled
-    // pipe in strong perspective behind a logo) is missed.
+    // Every pipe photo found (the TV news still, a fouled pipe in strong
+    // perspective behind a logo, since 20 pairs per pass are verified).
     let hits = results
         .iter()
         .filter(|r| matches!(r.outcome, Outcome::Hit { .. }))
         .count();
     assert!(
-        hits >= 9,
+        hits == 10,
         "only {hits} of 10 real pipes found:\n{}",
         results.iter().map(describe).collect::<Vec<_>>().join("\n")
     );

@@ -212,7 +212,7 @@ impl Default for RobustParams {
             edge_median_factor: 1.8,
             min_line_fraction: 0.06,
             max_peaks: 24,
-            max_verified: 12,
+            max_verified: 20,
             min_contrast: 5.0,
             full_shading: 0.25,
             uneven_shading: (1.2, 2.0),
