@@ -69,14 +69,13 @@ impl Peak {
 /// The two accumulators and their trigonometric tables; reused between frames.
 #[derive(Clone, Debug, Default)]
 pub struct LineVoter {
+    /// cos and sin of each angle bin's normal, and the bin's first cell in
+    /// a polarity's accumulator, for bins 0..`ANGLES + WINDOW` with
+    /// wrap-around (index i is bin i mod `ANGLES`): a point's window is one
+    /// contiguous slice of each.
     cos: Vec<f32>,
     sin: Vec<f32>,
-    /// `cos`, `sin` and each bin's first cell in a polarity's accumulator,
-    /// for bins 0..`ANGLES + WINDOW` with wrap-around (index i is bin
-    /// i mod `ANGLES`): a point's window is one contiguous slice of each.
-    cos_ext: Vec<f32>,
-    sin_ext: Vec<f32>,
-    row_ext: Vec<u32>,
+    rows: Vec<u32>,
     /// Each point's first voted bin (scratch of [`vote`](Self::vote)).
     first: Vec<u32>,
     /// `[polarity][angle][rho]`, flattened.
@@ -118,18 +117,18 @@ pub fn gradient_angle_deg(gy: f32, gx: f32) -> f32 {
 impl LineVoter {
     /// Prepares the accumulators for a `width`×`height` plane and clears them.
     pub fn reset(&mut self, width: usize, height: usize) {
-        if self.cos.len() != ANGLES {
-            self.cos = (0..ANGLES).map(|i| ((i as f32 - 90.0).to_radians()).cos()).collect();
-            self.sin = (0..ANGLES).map(|i| ((i as f32 - 90.0).to_radians()).sin()).collect();
+        let bin_angle = |i: usize| ((i % ANGLES) as f32 - 90.0).to_radians();
+        if self.cos.len() != ANGLES + WINDOW {
+            self.cos = (0..ANGLES + WINDOW).map(|i| bin_angle(i).cos()).collect();
+            self.sin = (0..ANGLES + WINDOW).map(|i| bin_angle(i).sin()).collect();
         }
         let half_diag = ((width * width + height * height) as f32).sqrt() / 2.0;
         self.rho_half = half_diag.ceil() as i32 + 1;
         self.rhos = 2 * self.rho_half as usize + 1;
-        if self.row_ext.get(1) != Some(&(self.rhos as u32)) {
-            let ext = |i: usize| i % ANGLES;
-            self.cos_ext = (0..ANGLES + WINDOW).map(|i| self.cos[ext(i)]).collect();
-            self.sin_ext = (0..ANGLES + WINDOW).map(|i| self.sin[ext(i)]).collect();
-            self.row_ext = (0..ANGLES + WINDOW).map(|i| (ext(i) * self.rhos) as u32).collect();
+        if self.rows.get(1) != Some(&(self.rhos as u32)) {
+            self.rows = (0..ANGLES + WINDOW)
+                .map(|i| ((i % ANGLES) * self.rhos) as u32)
+                .collect();
         }
         self.width = width;
         self.height = height;
@@ -189,11 +188,7 @@ impl LineVoter {
             let first = first as usize;
             let (dx, dy) = (p.x - cx, p.y - cy);
             let window = first..first + WINDOW;
-            let (cos, sin, rows) = (
-                &self.cos_ext[window.clone()],
-                &self.sin_ext[window.clone()],
-                &self.row_ext[window],
-            );
+            let (cos, sin, rows) = (&self.cos[window.clone()], &self.sin[window.clone()], &self.rows[window]);
             // The window's cells, computed lane-parallel, then counted.
             let mut cells = [0u32; WINDOW];
             for (k, cell) in cells.iter_mut().enumerate() {

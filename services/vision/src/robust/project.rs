@@ -56,7 +56,7 @@ pub fn choose_projection(frame: &Frame) -> Projection {
 /// The normalisation is robust: `mean` is the median and `std` the
 /// interquartile range / 1.349 of the projected grid samples (at least
 /// [`MIN_STD`]), so marine snow and a few bright or dark blobs do not shrink
-/// the pipe's contrast. `samples` is scratch space, reused between frames.
+/// the pipe's contrast. `scratch` is reused between frames.
 pub fn choose_projections(frame: &Frame, scratch: &mut Scratch) -> [Projection; 2] {
     let (w, h) = (frame.width(), frame.height());
     let bpp = frame.meta().format.bytes_per_pixel();
@@ -233,7 +233,6 @@ fn second_direction(c: &[f64; 6], v1: &[f32; 3]) -> [f32; 3] {
 pub struct BlockSums {
     /// One plane per byte of a pixel, row-major, ⌊W/2⌋ per row.
     sums: [Vec<u16>; 3],
-    planes: usize,
     format: Option<PixelFormat>,
     w_half: usize,
     h_half: usize,
@@ -246,10 +245,10 @@ impl BlockSums {
         let bpp = frame.meta().format.bytes_per_pixel();
         (self.w_half, self.h_half) = (w2, h2);
         self.format = Some(frame.meta().format);
-        self.planes = if bpp == 1 { 1 } else { 3 };
+        let planes = self.planes();
         for (c, plane) in self.sums.iter_mut().enumerate() {
             plane.clear();
-            plane.resize(if c < self.planes { w2 * h2 } else { 0 }, 0);
+            plane.resize(if c < planes { w2 * h2 } else { 0 }, 0);
         }
         if w2 == 0 {
             return;
@@ -281,6 +280,15 @@ impl BlockSums {
     /// Half-resolution size (blocks across, blocks down).
     pub fn size(&self) -> (usize, usize) {
         (self.w_half, self.h_half)
+    }
+
+    /// Planes in use: one for a gray frame, three otherwise.
+    fn planes(&self) -> usize {
+        if self.format == Some(PixelFormat::Gray8) {
+            1
+        } else {
+            3
+        }
     }
 
     /// The weight of each plane (byte position of a pixel) for `p`, times
@@ -330,7 +338,7 @@ impl<'a> BlockSampler<'a> {
             return None;
         }
         let i = yh * s.w_half + xh;
-        if s.planes == 1 {
+        if s.planes() == 1 {
             return Some(s.sums[0][i] as f32 * self.k[0]);
         }
         let mut sum = 0.0;
@@ -393,7 +401,7 @@ pub fn project_downsample(sums: &BlockSums, p: &Projection, dst: &mut Plane) {
     let k = sums.plane_weights(p, gain / 4.0).map(fix);
     let bias = fix(128.0 - p.mean * gain) + (1 << 15);
     let out = dst.data_mut();
-    if sums.planes == 1 {
+    if sums.planes() == 1 {
         for (o, &s) in out.iter_mut().zip(&sums.sums[0]) {
             *o = ((s as i32 * k[0] + bias) >> 16).clamp(0, 255) as u8;
         }
