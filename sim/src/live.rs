@@ -31,11 +31,22 @@
 //!   axis (start + t), so the tracker and the controller see the camera's
 //!   exact frame interval; since that clock runs ahead of or behind the
 //!   wall clock, motion's staleness check (`motion.link.track_timeout_ms`)
-//!   is set to 60 s; lockstep itself guarantees freshness. The setpoints
-//!   act at t + [`LiveOptions::processing_latency_s`] (simulated time, as
-//!   in the in-process loop). A frame whose command does not come back
-//!   within [`LiveOptions::frame_timeout`] (a stage restarting) is counted
-//!   in [`LiveStats::frames_without_command`] and the world moves on.
+//!   is set to 1 h and the fake leg controller's own fail-safe timeout
+//!   (250 ms on the robot) to 60 s; lockstep itself guarantees freshness.
+//!   The setpoints act at t + [`LiveOptions::processing_latency_s`]
+//!   (simulated time, as in the in-process loop), once the fake controller
+//!   has decoded them (waited for up to [`SETPOINT_WAIT`]; a wait that runs
+//!   out is counted in [`LiveStats::setpoint_waits_timed_out`]). A frame
+//!   whose command does not come back within [`LiveOptions::frame_timeout`]
+//!   (a stage restarting) is counted in
+//!   [`LiveStats::frames_without_command`] and the world moves on.
+//! - Both pacings: the first frame is rendered once the stages are up *and*
+//!   motion reports its leg link up (the fake controller's first status
+//!   answer). Before that answer motion holds the legs in its safe state,
+//!   so without the wait the first frames' setpoints would depend on how
+//!   soon it came (measured: seabed seed 8 ended 166.2 or 15.5 cm
+//!   cross-track RMS depending on whether the answer came before frame 0
+//!   or at frame 2).
 //! - [`Pacing::Realtime`]: frames at the camera's rate on the wall clock,
 //!   capture time = render time, every timeout as on the robot; setpoints
 //!   act from the moment the fake controller decoded them.
@@ -56,9 +67,11 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use pipetrack_common::iceoryx2::prelude::*;
-use pipetrack_common::ipc::{monotonic_ns, open_node, FrameOutlet, Inlet, Outlet};
+use pipetrack_common::ipc::{monotonic_ns, open_node, FrameOutlet, Inlet, Ipc, Outlet};
 use pipetrack_common::stage::TopicsConfig;
-use pipetrack_common::topics::{node_name, FrameHeader, SimTruth, COMMANDS, DETECTIONS, SIM_CAMERA, SIM_TRUTH, TRACK};
+use pipetrack_common::topics::{
+    node_name, FrameHeader, LegStatus, SimTruth, COMMANDS, DETECTIONS, LEGS, SIM_CAMERA, SIM_TRUTH, TRACK,
+};
 use pipetrack_common::track::LEG_COUNT;
 use pipetrack_common::{Detection, LegSetpoint, MotionCommand, MotionMode, PixelFormat, TrackState, TrackStatus};
 use pipetrack_fakelegs::FakeLegsConfig;
@@ -152,6 +165,10 @@ pub struct LiveStats {
     pub stage_restarts: u32,
     /// Setpoints frames the fake leg controller decoded.
     pub setpoints_received: u64,
+    /// Lockstep frames whose command came back but whose setpoints the fake
+    /// controller had not decoded within [`SETPOINT_WAIT`] (the robot then
+    /// acted on the previous ones); 0 in a reproducible run.
+    pub setpoint_waits_timed_out: u64,
     /// Frames the fake leg controller could not decode.
     pub leg_link_bad_frames: u64,
     /// Median time from a frame's publication to its command on
@@ -221,7 +238,7 @@ pub fn stage_config(sc: &Scenario, prefix: &str, port: &str, opts: &LiveOptions)
     link.insert("port".into(), Value::from(port));
     if opts.pacing == Pacing::Fast {
         // Simulated capture times run off the wall clock (module docs).
-        link.insert("track_timeout_ms".into(), Value::from(60_000));
+        link.insert("track_timeout_ms".into(), Value::from(LOCKSTEP_TRACK_TIMEOUT_MS as i64));
     }
     motion.insert("link".into(), Value::Table(link));
     t.insert("motion".into(), Value::Table(motion));
@@ -345,6 +362,58 @@ impl InFlight {
         while let Some(p) = self.pending.pop_front() {
             stats.frames_without_command += 1;
             score.frame(world, p.t, &p.pose, &p.truth, &self.last);
+        }
+    }
+}
+
+/// Motion's `track_timeout_ms` in lockstep: 1 h, beyond how far the
+/// simulated capture times can fall behind the wall clock in any run (on a
+/// loaded machine lockstep runs slower than real time; with 60 s, seabed
+/// seed 8 fell that far behind after about three minutes under load, and
+/// motion then refused every track as stale).
+const LOCKSTEP_TRACK_TIMEOUT_MS: u64 = 3_600_000;
+
+/// The fake leg controller's own fail-safe timeout in lockstep, ms
+/// (lockstep guarantees fresh setpoints; a frame's wall time does not).
+const LOCKSTEP_FAILSAFE_MS: u64 = 60_000;
+
+/// How long lockstep waits for the fake controller to decode a frame's
+/// setpoints once its command is back.
+pub const SETPOINT_WAIT: Duration = Duration::from_secs(2);
+
+/// Waits until motion reports its leg link up (the fake controller has
+/// answered with a status), so that the first frames' setpoints do not
+/// depend on how soon that first answer came on the wall clock: before it,
+/// motion holds the legs in its safe state. Errors on `up_by` or an
+/// interruption, naming the stages' state and logs.
+fn wait_for_leg_link(
+    node: &Node<Ipc>,
+    topics: &TopicsConfig,
+    fleet: &mut Fleet,
+    up_by: Instant,
+    log: &mut dyn Write,
+    log_dir: &std::path::Path,
+) -> Result<(), String> {
+    let status = Inlet::<LegStatus>::create(node, &topics.service(&LEGS), &LEGS).map_err(|e| e.to_string())?;
+    loop {
+        fleet.poll(log);
+        while let Ok(Some(s)) = status.receive() {
+            if s.link_up {
+                return Ok(());
+            }
+        }
+        if node.wait(Duration::from_millis(10)).is_err() {
+            return Err(format!(
+                "interrupted while waiting for motion's leg link; the stages' logs are in {}",
+                log_dir.display()
+            ));
+        }
+        if Instant::now() >= up_by {
+            return Err(format!(
+                "motion's leg link did not come up before the start-up timeout ({}); the stages' logs are in {}",
+                fleet.status_line(),
+                log_dir.display()
+            ));
         }
     }
 }
@@ -507,7 +576,17 @@ pub fn run_live(
     let dt = 1.0 / sc.fps;
 
     // The fake leg controller, then the stages' configuration with its port.
-    let (legs, port) = pipetrack_fakelegs::spawn_on_pty(FakeLegsConfig::default()).map_err(|e| e.to_string())?;
+    let legs_cfg = match opts.pacing {
+        // Lockstep: a frame may take longer than the controller's 250 ms on
+        // the wall clock (a loaded machine); its fail-safe would then cut
+        // the jets for a frame depending on the machine's speed.
+        Pacing::Fast => FakeLegsConfig {
+            failsafe_timeout_ms: LOCKSTEP_FAILSAFE_MS,
+            ..FakeLegsConfig::default()
+        },
+        Pacing::Realtime => FakeLegsConfig::default(),
+    };
+    let (legs, port) = pipetrack_fakelegs::spawn_on_pty(legs_cfg).map_err(|e| e.to_string())?;
     static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let run_no = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let prefix = format!("pipetrack-sim-{}-{run_no}", std::process::id());
@@ -563,6 +642,7 @@ pub fn run_live(
             ));
         }
     }
+    wait_for_leg_link(&node, &topics, &mut fleet, up_by, log, &sup.log_dir)?;
     let restarts_at_start = fleet.restarts();
     let mut recorder = match &opts.record {
         Some(out) => Some(start_recorder(&sup, &config_path, out, opts.record_raw)?),
@@ -632,6 +712,9 @@ pub fn run_live(
             ..camera.frame().meta
         });
         let data = &camera.frame().data;
+        // Counted before the frame leaves: on a loaded machine the whole
+        // pipeline can answer before this thread runs again.
+        let before = legs.with(|l| l.counters().setpoints_received);
         frames_out
             .publish(header, |buf: &mut [u8]| -> Result<(), ()> {
                 buf.copy_from_slice(&data[..buf.len()]);
@@ -666,7 +749,6 @@ pub fn run_live(
 
         // Collect what came back; in lockstep, until this frame's command.
         let wait_until = Instant::now() + opts.frame_timeout;
-        let before = legs.with(|l| l.counters().setpoints_received);
         loop {
             fleet.poll(log);
             let answered = flight.collect(&obs, &world, &mut score, &mut stats, stamp);
@@ -677,9 +759,12 @@ pub fn run_live(
                 // The setpoints were written before the command was
                 // published; give the fake controller's thread a moment to
                 // decode them.
-                let until = Instant::now() + Duration::from_millis(200);
+                let until = Instant::now() + SETPOINT_WAIT;
                 while legs.with(|l| l.counters().setpoints_received) == before && Instant::now() < until {
                     std::thread::sleep(Duration::from_micros(200));
+                }
+                if legs.with(|l| l.counters().setpoints_received) == before {
+                    stats.setpoint_waits_timed_out += 1;
                 }
                 if let Some((_, sp)) = legs.with(|l| legs_of(l)) {
                     robot.command(sp, t + opts.processing_latency_s);

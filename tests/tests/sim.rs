@@ -71,6 +71,10 @@ fn assert_the_loop_was_closed(r: &LiveReport) {
         r.run.frames
     );
     assert_eq!(r.live.leg_link_bad_frames, 0);
+    assert_eq!(
+        r.live.setpoint_waits_timed_out, 0,
+        "frames whose setpoints the robot did not get"
+    );
 }
 
 #[test]
