@@ -1,21 +1,22 @@
 //! What every stage binary does around its library: command line, logging,
 //! the `[topics]` configuration, heartbeats, and systemd notifications.
 //!
-//! A stage's `main` is: [`StageArgs::parse`] → [`init_tracing`] → load its
-//! sections ([`TopicsConfig::load`] and its own) → [`crate::ipc::open_node`]
-//! → open ports → [`Systemd::ready`] → loop { wait in a `WaitSet` → take →
+//! A stage's `main` is [`stage_main`] (which does [`StageArgs::parse`] and
+//! [`init_tracing`]) around its `run`: load its sections
+//! ([`TopicsConfig::load`] and its own) → [`open_stage_node`] → open ports → [`Systemd::ready`] → loop { wait in a `WaitSet` → take →
 //! call the library → publish → [`Beat::tick`] → [`Systemd::ping`] } until
 //! the node reports a termination request (SIGTERM or SIGINT).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::time::Duration;
 
 use iceoryx2::prelude::Node;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{load_section_or_default, ConfigError};
-use crate::ipc::{monotonic_ns, Ipc, IpcError, Outlet};
+use crate::ipc::{monotonic_ns, open_node, Ipc, IpcError, Outlet};
 use crate::topics::{self, Heartbeat, SkipReason, StageId, StageState, TopicSpec, ALL_TOPICS, HEARTBEAT};
 
 /// The command line every stage binary accepts.
@@ -215,6 +216,49 @@ pub fn init_tracing() {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+}
+
+/// The whole `main` of the stage binary `pipetrack-{stage}`: parses its
+/// command line ([`StageArgs::parse`], which exits on `--help` or bad
+/// arguments), starts [`init_tracing`], and calls `run`. An error from
+/// `run` is logged and printed to stderr as `pipetrack-{stage}: {error}`
+/// (stderr alone may be all an operator sees when tracing is filtered out)
+/// and gives exit status 1, which systemd's `Restart=on-failure` acts on;
+/// `Ok` gives 0.
+pub fn stage_main(stage: &str, run: impl FnOnce(&StageArgs) -> Result<(), String>) -> ExitCode {
+    let args = StageArgs::parse(stage);
+    init_tracing();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            eprintln!("pipetrack-{stage}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Opens the iceoryx2 node of stage `stage` ([`topics::node_name`] under
+/// `topics.prefix`, with the iceoryx2 configuration `iox`, see
+/// [`TopicsConfig::iceoryx2`]) and logs how many dead nodes' resources the
+/// opening removed (a stage that crashed leaves its services' resources
+/// behind until the next node cleans them up).
+///
+/// Errors: the node cannot be created, as a message naming it.
+pub fn open_stage_node(
+    topics: &TopicsConfig,
+    stage: &str,
+    iox: Option<&iceoryx2::prelude::Config>,
+) -> Result<Node<Ipc>, String> {
+    let (node, cleanup) = open_node(&topics::node_name(&topics.prefix, stage), iox).map_err(|e| e.to_string())?;
+    if cleanup.removed + cleanup.failed > 0 {
+        tracing::info!(
+            "removed the resources of {} dead node(s) ({} failed)",
+            cleanup.removed,
+            cleanup.failed
+        );
+    }
+    Ok(node)
 }
 
 /// The `[topics]` section: where the services live and how often stages

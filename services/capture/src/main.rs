@@ -13,22 +13,13 @@ use std::time::{Duration, Instant};
 
 use pipetrack_capture::source::reopen_with_backoff;
 use pipetrack_capture::{open_source, CaptureConfig, SourceError};
-use pipetrack_common::ipc::{monotonic_ns, open_node, FrameOutlet};
-use pipetrack_common::stage::{init_tracing, Backoff, Beat, StageArgs, Systemd, TopicsConfig};
-use pipetrack_common::topics::{node_name, FrameHeader, SkipReason, StageId, FRAMES, SIM_CAMERA};
-use tracing::{error, info, warn};
+use pipetrack_common::ipc::{monotonic_ns, FrameOutlet};
+use pipetrack_common::stage::{open_stage_node, stage_main, Backoff, Beat, StageArgs, Systemd, TopicsConfig};
+use pipetrack_common::topics::{FrameHeader, SkipReason, StageId, FRAMES, SIM_CAMERA};
+use tracing::{info, warn};
 
 fn main() -> ExitCode {
-    let args = StageArgs::parse("capture");
-    init_tracing();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            error!("{e}");
-            eprintln!("pipetrack-capture: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    stage_main("capture", run)
 }
 
 fn run(args: &StageArgs) -> Result<(), String> {
@@ -51,13 +42,7 @@ fn run(args: &StageArgs) -> Result<(), String> {
         println!("pipetrack-capture: config ok");
         return Ok(());
     }
-    let (node, cleanup) = open_node(&node_name(&topics.prefix, "capture"), iox.as_ref()).map_err(|e| e.to_string())?;
-    if cleanup.removed + cleanup.failed > 0 {
-        info!(
-            "removed the resources of {} dead node(s) ({} failed)",
-            cleanup.removed, cleanup.failed
-        );
-    }
+    let node = open_stage_node(&topics, "capture", iox.as_ref())?;
     let mut source = open_source(&cfg, &node, &topics.service(&SIM_CAMERA)).map_err(|e| e.to_string())?;
     let outlet = FrameOutlet::create(&node, &topics.service(&FRAMES), &FRAMES, source.max_frame_bytes())
         .map_err(|e| e.to_string())?;

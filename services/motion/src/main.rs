@@ -20,25 +20,16 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use pipetrack_common::iceoryx2::prelude::*;
-use pipetrack_common::ipc::{monotonic_ns, open_node, wait_once, Inlet, Outlet, Wake};
-use pipetrack_common::stage::{init_tracing, section_of, Beat, StageArgs, Systemd, TopicsConfig};
-use pipetrack_common::topics::{node_name, LegStatus, SafeReason, SkipReason, StageId, COMMANDS, LEGS, TRACK};
+use pipetrack_common::ipc::{monotonic_ns, wait_once, Inlet, Outlet, Wake};
+use pipetrack_common::stage::{open_stage_node, section_of, stage_main, Beat, StageArgs, Systemd, TopicsConfig};
+use pipetrack_common::topics::{LegStatus, SafeReason, SkipReason, StageId, COMMANDS, LEGS, TRACK};
 use pipetrack_common::{CameraModel, MotionCommand, TrackState};
 use pipetrack_motion::link::{serial_link, Failsafe, LinkConfig, Sent, SerialLegLink};
 use pipetrack_motion::{Controller, MotionConfig};
-use tracing::{error, info, warn};
+use tracing::{info, warn};
 
 fn main() -> ExitCode {
-    let args = StageArgs::parse("motion");
-    init_tracing();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            error!("{e}");
-            eprintln!("pipetrack-motion: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    stage_main("motion", run)
 }
 
 /// The safe-state reason to report for the link's fail-safe set: the most
@@ -116,13 +107,7 @@ fn run(args: &StageArgs) -> Result<(), String> {
     }
     let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
 
-    let (node, cleanup) = open_node(&node_name(&topics.prefix, "motion"), iox.as_ref()).map_err(|e| e.to_string())?;
-    if cleanup.removed + cleanup.failed > 0 {
-        info!(
-            "removed the resources of {} dead node(s) ({} failed)",
-            cleanup.removed, cleanup.failed
-        );
-    }
+    let node = open_stage_node(&topics, "motion", iox.as_ref())?;
     let e = |e: pipetrack_common::ipc::IpcError| e.to_string();
     let tracks = Inlet::<TrackState>::create(&node, &topics.service(&TRACK), &TRACK).map_err(e)?;
     let cmd_out = Outlet::<MotionCommand>::create(&node, &topics.service(&COMMANDS), &COMMANDS).map_err(e)?;

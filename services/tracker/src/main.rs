@@ -11,24 +11,15 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use pipetrack_common::iceoryx2::prelude::*;
-use pipetrack_common::ipc::{monotonic_ns, open_node, wait_once, Inlet, Outlet, Wake};
-use pipetrack_common::stage::{init_tracing, Beat, StageArgs, Systemd, TopicsConfig};
-use pipetrack_common::topics::{node_name, SkipReason, StageId, DETECTIONS, HINT, TRACK};
+use pipetrack_common::ipc::{monotonic_ns, wait_once, Inlet, Outlet, Wake};
+use pipetrack_common::stage::{open_stage_node, stage_main, Beat, StageArgs, Systemd, TopicsConfig};
+use pipetrack_common::topics::{SkipReason, StageId, DETECTIONS, HINT, TRACK};
 use pipetrack_common::{Detection, SearchHint, TrackState};
 use pipetrack_tracker::{Tracker, TrackerConfig};
-use tracing::{error, info, warn};
+use tracing::{info, warn};
 
 fn main() -> ExitCode {
-    let args = StageArgs::parse("tracker");
-    init_tracing();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            error!("{e}");
-            eprintln!("pipetrack-tracker: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    stage_main("tracker", run)
 }
 
 fn run(args: &StageArgs) -> Result<(), String> {
@@ -41,13 +32,7 @@ fn run(args: &StageArgs) -> Result<(), String> {
     }
     let iox = topics.iceoryx2().map_err(|e| e.to_string())?;
 
-    let (node, cleanup) = open_node(&node_name(&topics.prefix, "tracker"), iox.as_ref()).map_err(|e| e.to_string())?;
-    if cleanup.removed + cleanup.failed > 0 {
-        info!(
-            "removed the resources of {} dead node(s) ({} failed)",
-            cleanup.removed, cleanup.failed
-        );
-    }
+    let node = open_stage_node(&topics, "tracker", iox.as_ref())?;
     let e = |e: pipetrack_common::ipc::IpcError| e.to_string();
     let dets = Inlet::<Detection>::create(&node, &topics.service(&DETECTIONS), &DETECTIONS).map_err(e)?;
     let track_out = Outlet::<TrackState>::create(&node, &topics.service(&TRACK), &TRACK).map_err(e)?;

@@ -13,27 +13,18 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use pipetrack_common::iceoryx2::prelude::*;
-use pipetrack_common::ipc::{monotonic_ns, open_node, wait_once, FrameInlet, Inlet, Outlet, Wake};
-use pipetrack_common::stage::{init_tracing, Beat, StageArgs, Systemd, TopicsConfig};
-use pipetrack_common::topics::{node_name, SkipReason, StageId, DETECTIONS, FRAMES, HINT};
+use pipetrack_common::ipc::{monotonic_ns, wait_once, FrameInlet, Inlet, Outlet, Wake};
+use pipetrack_common::stage::{open_stage_node, stage_main, Beat, StageArgs, Systemd, TopicsConfig};
+use pipetrack_common::topics::{SkipReason, StageId, DETECTIONS, FRAMES, HINT};
 use pipetrack_common::{Detection, Frame, SearchHint};
 use pipetrack_vision::{PipeDetector, VisionParams};
-use tracing::{error, info, warn};
+use tracing::{info, warn};
 
 /// A hint older than this is not used (the tracker stopped publishing).
 const HINT_MAX_AGE_NS: u64 = 500_000_000;
 
 fn main() -> ExitCode {
-    let args = StageArgs::parse("vision");
-    init_tracing();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            error!("{e}");
-            eprintln!("pipetrack-vision: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    stage_main("vision", run)
 }
 
 fn run(args: &StageArgs) -> Result<(), String> {
@@ -46,13 +37,7 @@ fn run(args: &StageArgs) -> Result<(), String> {
         return Ok(());
     }
 
-    let (node, cleanup) = open_node(&node_name(&topics.prefix, "vision"), iox.as_ref()).map_err(|e| e.to_string())?;
-    if cleanup.removed + cleanup.failed > 0 {
-        info!(
-            "removed the resources of {} dead node(s) ({} failed)",
-            cleanup.removed, cleanup.failed
-        );
-    }
+    let node = open_stage_node(&topics, "vision", iox.as_ref())?;
     let e = |e: pipetrack_common::ipc::IpcError| e.to_string();
     let frames = FrameInlet::create(&node, &topics.service(&FRAMES), &FRAMES).map_err(e)?;
     let hints = Inlet::<SearchHint>::create(&node, &topics.service(&HINT), &HINT).map_err(e)?;
