@@ -1,7 +1,9 @@
 //! The robust detector's scene rules, each on a pair of painted frames that
 //! differ only in what the rule looks at: the floor's texture running on
 //! through a band or hidden under it, a band alone or one of a periodic
-//! set, a lane stripe with its tiles' grout across it or a plain band, a
+//! set, a lane stripe with its tiles' grout across it or a plain band (in
+//! the band's own projection or only in the other), a slanted pipe with a
+//! thin highlight along it, a
 //! pipe that ends in view from the near field or from the far field,
 //! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, and a
@@ -101,6 +103,14 @@ impl Canvas {
         }
         FrameBuf::from_vec(W as u32, H as u32, PixelFormat::Rgb8, data).unwrap()
     }
+}
+
+/// The three painted planes (red, green, blue) as one RGB8 frame, with the
+/// same seeded noise as [`Canvas::frame`], alike on all three channels.
+fn rgb_frame(planes: [&Canvas; 3]) -> FrameBuf {
+    let [r, g, b] = planes.map(|c| c.frame().view().data().to_vec());
+    let data = (0..W * H).flat_map(|i| [r[3 * i], g[3 * i], b[3 * i]]).collect();
+    FrameBuf::from_vec(W as u32, H as u32, PixelFormat::Rgb8, data).unwrap()
 }
 
 /// A cylinder lit from above-left: bright along the middle, darker rims.
@@ -239,6 +249,91 @@ fn a_band_with_grout_lines_across_it_at_a_tile_pitch_is_a_lane_stripe() {
     assert!(lane_c.through.abs() < 0.25, "{lane_c:?}");
     assert!(lane_c.confidence <= 0.25 * pipe_c.confidence, "{lane_c:?}\n{pipe_c:?}");
     assert!(pipe_out.found, "the plain shaded band is reported: {pipe_out:?}");
+}
+
+#[test]
+fn grout_that_only_the_other_projection_shows_still_marks_a_lane_stripe() {
+    // A band that differs from the floor in hue, not in brightness (red
+    // paint on grey tiles: about the same luma), with neutral lighter grout
+    // lines across it every 50 px that the turbid floor beside it does not
+    // show. The hue projection, where the band's edges are, sees a flat
+    // band; only the brightness projection sees the grout. The same band
+    // without grout is the control.
+    let (angle, offset, width) = (-12.0f32, 70.0f32, 60.0);
+    let paint = |planes: [&mut Canvas; 3], grout: bool| {
+        for (plane, level) in planes.into_iter().zip([180.0f32, 90.0, 90.0]) {
+            plane.band(angle, offset, width, -1e4, 1e4, |_| level, |_, _| false);
+            if grout {
+                let joint = |x, y| axis_coords(x, y, angle, offset).1.rem_euclid(50.0) >= 4.0;
+                plane.band(angle, offset, width, -1e4, 1e4, |_| level + 30.0, joint);
+            }
+        }
+    };
+    let floors = || [Canvas::floor(120.0), Canvas::floor(120.0), Canvas::floor(120.0)];
+    let (mut lane, mut plain) = (floors(), floors());
+    let [a, b, c] = &mut lane;
+    paint([a, b, c], true);
+    let [a, b, c] = &mut plain;
+    paint([a, b, c], false);
+    let (lane, plain) = (
+        rgb_frame([&lane[0], &lane[1], &lane[2]]),
+        rgb_frame([&plain[0], &plain[1], &plain[2]]),
+    );
+    let measure = |both: bool| {
+        let mut det = RobustDetector::new(RobustParams {
+            lane_period_both: both,
+            ..Default::default()
+        });
+        det.detect(&lane.view(), None);
+        let lane_c = candidate_at(&det, angle as f64, offset as f64).expect("the lane stripe is a candidate");
+        det.detect(&plain.view(), None);
+        let plain_c = candidate_at(&det, angle as f64, offset as f64).expect("the plain band is a candidate");
+        assert!(lane_c.floor_checked && plain_c.floor_checked);
+        (lane_c, plain_c)
+    };
+    let (own, _) = measure(false);
+    assert!(own.period <= 0.2, "the band's own projection hides the grout: {own:?}");
+    let (lane_c, plain_c) = measure(true);
+    assert!(lane_c.period >= 0.5, "grout in the other projection: {lane_c:?}");
+    assert!(plain_c.period <= 0.2, "a plain band: {plain_c:?}");
+    assert!(
+        lane_c.confidence <= 0.25 * plain_c.confidence,
+        "{lane_c:?}\n{plain_c:?}"
+    );
+}
+
+#[test]
+fn a_thin_highlight_along_a_slanted_pipe_is_not_taken_for_grout() {
+    // A bright cylinder 60 px wide at 5° from the vertical with a sharp
+    // specular line 2 px wide along it, where one of the lane rule's five
+    // sampling points across the band falls (35 % of the width): sampled
+    // at the nearest half-resolution block, the line would step from one
+    // block column to the next every 1/tan 5° ≈ 11 stations, a comb at a
+    // tile's pitch.
+    let (angle, offset, width) = (5.0f32, -40.0f32, 60.0);
+    let mut c = Canvas::floor(90.0);
+    let shade = cylinder(150.0, 40.0);
+    c.band(
+        angle,
+        offset,
+        width,
+        -1e4,
+        1e4,
+        move |u| {
+            if (u - 0.35).abs() * width < 1.0 {
+                255.0
+            } else {
+                shade(u)
+            }
+        },
+        |_, _| false,
+    );
+    let mut det = RobustDetector::new(RobustParams::default());
+    let d = det.detect(&c.frame().view(), None);
+    let pipe = candidate_at(&det, angle as f64, offset as f64).expect("the pipe is a candidate");
+    assert!(pipe.floor_checked);
+    assert!(pipe.period <= 0.2, "highlight taken for grout: {pipe:?}");
+    assert!(d.found, "{d:?}");
 }
 
 #[test]

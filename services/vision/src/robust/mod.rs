@@ -158,6 +158,13 @@ pub struct RobustParams {
     pub lane_period: (f32, f32),
     /// Factor on the score and confidence of such a band.
     pub lane_penalty: f32,
+    /// Measure [`Candidate::period`] in the other pass's projection too and
+    /// take the larger, for bands that do not end in the frame: the grout
+    /// across a lane often shows in one projection only (brightness, not
+    /// hue), and the pass whose projection hides it can otherwise report the
+    /// lane. A band that ends in view is left to its own projection (beyond
+    /// its end the band is floor, and ripples there repeat as grout does).
+    pub lane_period_both: bool,
     /// A band containing a nested candidate that shares one of its edges,
     /// with the strip between at this range of levels from the bed (0) to
     /// the nested band's interior (1) ([`Candidate::stair`]), is a pipe
@@ -228,6 +235,7 @@ impl Default for RobustParams {
             repeat_penalty: 0.3,
             lane_period: (0.35, 0.5),
             lane_penalty: 0.2,
+            lane_period_both: true,
             stair: (0.15, 0.65),
             stair_penalty: 0.3,
             min_confidence: 0.45,
@@ -290,7 +298,9 @@ pub struct Candidate {
     /// How regularly the band's interior repeats along its axis at a tile's
     /// pitch, in the frame's own grey levels (the rule is documented on the
     /// private `Pass::interior_period`): near 1 for a painted lane stripe
-    /// with grout lines across it, near 0 for a pipe.
+    /// with grout lines across it, near 0 for a pipe. With
+    /// [`RobustParams::lane_period_both`], the larger of its values in the
+    /// two passes' projections.
     pub period: f32,
     /// Whether `through`, `repeat` and `period` were measured (only the best
     /// few are).
@@ -471,6 +481,8 @@ struct Pass {
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
+    /// The other pass's projection, where there is one.
+    other: Option<project::Projection>,
 }
 
 impl RobustDetector {
@@ -586,6 +598,11 @@ impl RobustDetector {
         let sums = &self.sums;
         let search = |pass: &mut Pass, projection: &project::Projection| pass.run(params, sums, projection, hint_half);
         let [first, second] = &mut self.passes;
+        (first.other, second.other) = if self.used == 2 {
+            (Some(projections[1]), Some(projections[0]))
+        } else {
+            (None, None)
+        };
         let results = match (&mut self.worker, self.used) {
             (Some(worker), 2) => {
                 let (a, b) = worker.join(
@@ -694,6 +711,21 @@ impl Raw<'_> {
         }
         self.blocks.at(xi as usize, yi as usize)
     }
+
+    /// As [`at`](Self::at), interpolated bilinearly between the four
+    /// nearest blocks; `None` unless all four are inside the frame.
+    fn at_bilinear(&self, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> {
+        let (fx, fy) = (x + cx, y + cy);
+        if fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (ax, ay) = (fx - x0, fy - y0);
+        let (xi, yi) = (x0 as usize, y0 as usize);
+        let top = self.blocks.at(xi, yi)? * (1.0 - ax) + self.blocks.at(xi + 1, yi)? * ax;
+        let bottom = self.blocks.at(xi, yi + 1)? * (1.0 - ax) + self.blocks.at(xi + 1, yi + 1)? * ax;
+        Some(top * (1.0 - ay) + bottom * ay)
+    }
 }
 
 /// How a pass's winner is compared with the other pass's: reportable first,
@@ -796,6 +828,12 @@ impl Pass {
             &Raw {
                 blocks: project::BlockSampler::new(sums, projection),
             },
+            self.other
+                .as_ref()
+                .map(|p| Raw {
+                    blocks: project::BlockSampler::new(sums, p),
+                })
+                .as_ref(),
         );
         laps.lap(Stage::Pick);
         best
@@ -867,8 +905,16 @@ impl Pass {
     }
 
     /// Pairs the peaks, verifies the best pairs on the image, and returns the
-    /// most confident (hinted candidates first when they verify).
-    fn best_candidate(&mut self, params: &RobustParams, hint: Option<HintHalf>, raw: &Raw) -> Option<Candidate> {
+    /// most confident (hinted candidates first when they verify). `raw` reads
+    /// the frame in this pass's projection, `raw_other` in the other pass's
+    /// (for [`RobustParams::lane_period_both`]).
+    fn best_candidate(
+        &mut self,
+        params: &RobustParams,
+        hint: Option<HintHalf>,
+        raw: &Raw,
+        raw_other: Option<&Raw>,
+    ) -> Option<Candidate> {
         let p = params;
         let (min_w, max_w) = width_range(p, self.proj.width());
         self.candidates.clear();
@@ -1035,6 +1081,9 @@ impl Pass {
             c.through = self.floor_through(c);
             c.repeat = self.repeats(c);
             c.period = self.interior_period(raw, c);
+            if let Some(other) = raw_other.filter(|_| params.lane_period_both && c.ends_in_frame.is_none()) {
+                c.period = c.period.max(self.interior_period(other, c));
+            }
             c.floor_checked = true;
             let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
                 * ramp(c.repeat, params.repeat, params.repeat_penalty)
@@ -1340,9 +1389,14 @@ impl Pass {
     /// (shading, growth, snow) does not repeat.
     ///
     /// Rules: along the axis, every 1 px (half resolution) inside the frame,
-    /// the mean of the frame's own grey levels in the pass's projection
+    /// the mean of the frame's own grey levels in `raw`'s projection
     /// (unclamped: the normalised plane clips a dark lane flat) at 5 points
-    /// over 20–80 % of the width. The profile is band-passed: its running
+    /// over 20–80 % of the width, each interpolated bilinearly between the
+    /// four nearest half-resolution blocks (with the nearest block instead, a
+    /// thin highlight along a pipe at a small angle to the vertical steps
+    /// from one block column to the next every 1/tan(angle) stations, a
+    /// comb the rule took for grout: 0.88 on seed 1 frame 0068's pipe in
+    /// the brightness projection, 0 interpolated). The profile is band-passed: its running
     /// mean over ±[`PERIOD_SMOOTH`] steps less its running mean over
     /// ±[`PERIOD_DETREND`] (keeps grout lines blurred by the water, drops
     /// single snow specks and the illumination's drift). The result is the
@@ -1362,7 +1416,7 @@ impl Pass {
         let stations = c.stations();
         let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let raw_at = |x: f32, y: f32| raw.at(cx, cy, x, y);
+        let raw_at = |x: f32, y: f32| raw.at_bilinear(cx, cy, x, y);
         let mut profile = [0f32; MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;
