@@ -711,21 +711,6 @@ impl Raw<'_> {
         }
         self.blocks.at(xi as usize, yi as usize)
     }
-
-    /// As [`at`](Self::at), interpolated bilinearly between the four
-    /// nearest blocks; `None` unless all four are inside the frame.
-    fn at_bilinear(&self, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> {
-        let (fx, fy) = (x + cx, y + cy);
-        if fx < 0.0 || fy < 0.0 {
-            return None;
-        }
-        let (x0, y0) = (fx.floor(), fy.floor());
-        let (ax, ay) = (fx - x0, fy - y0);
-        let (xi, yi) = (x0 as usize, y0 as usize);
-        let top = self.blocks.at(xi, yi)? * (1.0 - ax) + self.blocks.at(xi + 1, yi)? * ax;
-        let bottom = self.blocks.at(xi, yi + 1)? * (1.0 - ax) + self.blocks.at(xi + 1, yi + 1)? * ax;
-        Some(top * (1.0 - ay) + bottom * ay)
-    }
 }
 
 /// How a pass's winner is compared with the other pass's: reportable first,
@@ -1080,10 +1065,8 @@ impl Pass {
             let c = &mut verified[i];
             c.through = self.floor_through(c);
             c.repeat = self.repeats(c);
-            c.period = self.interior_period(raw, c);
-            if let Some(other) = raw_other.filter(|_| params.lane_period_both && c.ends_in_frame.is_none()) {
-                c.period = c.period.max(self.interior_period(other, c));
-            }
+            let other = raw_other.filter(|_| params.lane_period_both && c.ends_in_frame.is_none());
+            c.period = self.interior_period(raw, other, c);
             c.floor_checked = true;
             let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
                 * ramp(c.repeat, params.repeat, params.repeat_penalty)
@@ -1389,7 +1372,9 @@ impl Pass {
     /// (shading, growth, snow) does not repeat.
     ///
     /// Rules: along the axis, every 1 px (half resolution) inside the frame,
-    /// the mean of the frame's own grey levels in `raw`'s projection
+    /// the mean of the frame's own grey levels in `raw`'s projection, and
+    /// with `other` in that one's too (the result is then the larger of the
+    /// two profiles' values; both read the same blocks)
     /// (unclamped: the normalised plane clips a dark lane flat) at 5 points
     /// over 20–80 % of the width, each interpolated bilinearly between the
     /// four nearest half-resolution blocks (with the nearest block instead, a
@@ -1409,15 +1394,16 @@ impl Pass {
     /// band-passed profile's RMS is under [`PERIOD_MIN_RMS`] grey levels (a
     /// smooth interior's residual is noise and quantisation, whatever its
     /// shape).
-    fn interior_period(&self, raw: &Raw, c: &Candidate) -> f32 {
+    fn interior_period(&self, raw: &Raw, other: Option<&Raw>, c: &Candidate) -> f32 {
         const MAX_STEPS: usize = 512;
         let (w, h) = (self.proj.width(), self.proj.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let stations = c.stations();
         let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let raw_at = |x: f32, y: f32| raw.at_bilinear(cx, cy, x, y);
+        let k_other = other.map(|o| o.blocks.weights());
         let mut profile = [0f32; MAX_STEPS];
+        let mut profile_other = [0f32; MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;
         'stations: while t <= reach && n < MAX_STEPS {
@@ -1427,20 +1413,38 @@ impl Pass {
             if width <= 2.0 {
                 continue;
             }
-            let mut sum = 0.0;
+            let (mut sum, mut sum_other) = (0.0, 0.0);
             for k in 0..5 {
                 let u = ul + (0.2 + 0.15 * k as f32) * width;
-                match raw_at(px + u * m.0, py + u * m.1) {
-                    Some(v) => sum += v,
+                let (x, y) = (px + u * m.0 + cx, py + u * m.1 + cy);
+                match raw.blocks.at_bilinear_pair(x, y, k_other.as_ref()) {
+                    Some((v, v_other)) => {
+                        sum += v;
+                        sum_other += v_other;
+                    }
                     None => continue 'stations,
                 }
             }
             profile[n] = sum / 5.0;
+            profile_other[n] = sum_other / 5.0;
             n += 1;
         }
         if n < PERIOD_MIN_STATIONS {
             return 0.0;
         }
+        let own = Self::comb_strength(&profile[..n]);
+        match other {
+            Some(_) => own.max(Self::comb_strength(&profile_other[..n])),
+            None => own,
+        }
+    }
+
+    /// How strongly `profile` (one value per half-resolution px along a
+    /// band's axis, at most 512) repeats at a tile's pitch: the rules of
+    /// [`interior_period`](Self::interior_period) after the sampling.
+    fn comb_strength(profile: &[f32]) -> f32 {
+        const MAX_STEPS: usize = 512;
+        let n = profile.len().min(MAX_STEPS);
         // Running means by prefix sums.
         let mut prefix = [0f32; MAX_STEPS + 1];
         for k in 0..n {

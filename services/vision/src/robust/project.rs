@@ -329,6 +329,47 @@ impl<'a> BlockSampler<'a> {
         }
     }
 
+    /// The per-plane weights this sampler applies (see
+    /// [`at_bilinear_pair`](Self::at_bilinear_pair)).
+    pub fn weights(&self) -> [f32; 3] {
+        self.k
+    }
+
+    /// The block values interpolated bilinearly at half-resolution
+    /// position (`x`, `y`) (block (i, j) at (i, j)): the four blocks around
+    /// it weighted by the distances, as [`at`](Self::at) of each would be
+    /// (the weights and the projection are linear, so the planes are
+    /// interpolated first and weighted once), in this sampler's projection
+    /// and, from the same four blocks, in the projection whose plane weights
+    /// are `other` (from another sampler of the same sums,
+    /// [`weights`](Self::weights)); the second value is 0 without `other`.
+    /// `None` unless all four blocks are inside the frame (so not on the
+    /// last block column or row).
+    #[inline]
+    pub fn at_bilinear_pair(&self, x: f32, y: f32, other: Option<&[f32; 3]>) -> Option<(f32, f32)> {
+        let s = self.sums;
+        if !(x >= 0.0 && y >= 0.0) {
+            return None;
+        }
+        let (x0, y0) = (x as usize, y as usize);
+        if x0 + 1 >= s.w_half || y0 + 1 >= s.h_half {
+            return None;
+        }
+        let (ax, ay) = (x - x0 as f32, y - y0 as f32);
+        let (w00, w10, w01, w11) = ((1.0 - ax) * (1.0 - ay), ax * (1.0 - ay), (1.0 - ax) * ay, ax * ay);
+        let i = y0 * s.w_half + x0;
+        let j = i + s.w_half;
+        let ko = other.copied().unwrap_or([0.0; 3]);
+        let (mut sum, mut sum_other) = (0.0, 0.0);
+        for ((plane, &k), &k2) in s.sums[..s.planes()].iter().zip(&self.k).zip(&ko) {
+            let v =
+                w00 * plane[i] as f32 + w10 * plane[i + 1] as f32 + w01 * plane[j] as f32 + w11 * plane[j + 1] as f32;
+            sum += k * v;
+            sum_other += k2 * v;
+        }
+        Some((sum, sum_other))
+    }
+
     /// The block value at half-resolution pixel (`xh`, `yh`); `None` when
     /// the block's last column or row is outside the frame.
     #[inline]
