@@ -639,6 +639,61 @@ mod tests {
     }
 
     #[test]
+    fn bilinear_pair_interpolates_the_blocks_in_both_projections() {
+        // A 12×8 RGB frame (6×4 blocks) of pseudo-random colours; two
+        // projections of it. At a block the pair reads that block in each;
+        // between blocks, the distance-weighted mean of the four around; on
+        // the last block column or row, or left of or above the first,
+        // nothing (one of the four would be outside).
+        let (w, h) = (12usize, 8usize);
+        let data: Vec<u8> = (0..w * h * 3).map(|i| (i * 37 % 251) as u8).collect();
+        let f = FrameBuf::from_vec(w as u32, h as u32, PixelFormat::Rgb8, data).unwrap();
+        let mut sums = BlockSums::default();
+        sums.compute(&f.view());
+        let proj = |weights| Projection {
+            weights,
+            mean: 0.0,
+            std: 1.0,
+        };
+        let a = BlockSampler::new(&sums, &proj([0.6, 0.3, 0.1]));
+        let b = BlockSampler::new(&sums, &proj([-0.2, 0.7, 0.5]));
+        let kb = b.weights();
+        let lerp = |s: &BlockSampler, x: f32, y: f32| {
+            let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+            let (ax, ay) = (x - x0 as f32, y - y0 as f32);
+            let at = |i, j| s.at(i, j).unwrap();
+            (1.0 - ay) * ((1.0 - ax) * at(x0, y0) + ax * at(x0 + 1, y0))
+                + ay * ((1.0 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1))
+        };
+        for (x, y) in [
+            (0.0f32, 0.0f32),
+            (2.0, 1.0),
+            (4.0, 2.0),
+            (0.5, 0.5),
+            (1.25, 2.75),
+            (4.9, 0.1),
+        ] {
+            let (va, vb) = a.at_bilinear_pair(x, y, Some(&kb)).unwrap();
+            let (wa, wb) = (lerp(&a, x, y), lerp(&b, x, y));
+            assert!(
+                (va - wa).abs() < 1e-3 && (vb - wb).abs() < 1e-3,
+                "({x}, {y}): {va} {vb} vs {wa} {wb}"
+            );
+            assert_eq!(a.at_bilinear_pair(x, y, None).unwrap(), (va, 0.0));
+        }
+        for (x, y) in [
+            (5.0f32, 0.0f32),
+            (0.0, 3.0),
+            (5.5, 1.0),
+            (-0.1, 1.0),
+            (1.0, -0.1),
+            (f32::NAN, 1.0),
+        ] {
+            assert_eq!(a.at_bilinear_pair(x, y, Some(&kb)), None, "({x}, {y})");
+        }
+    }
+
+    #[test]
     fn projections_equal_the_direct_computation_at_every_size_and_format() {
         // Sizes whose width is and is not a multiple of the grid (the last
         // grid column of a row), down to one pixel; pseudo-random colours.
