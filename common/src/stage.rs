@@ -3,9 +3,10 @@
 //!
 //! A stage's `main` is [`stage_main`] (which does [`StageArgs::parse`] and
 //! [`init_tracing`]) around its `run`: load its sections
-//! ([`TopicsConfig::load`] and its own) → [`open_stage_node`] → open ports → [`Systemd::ready`] → loop { wait in a `WaitSet` → take →
-//! call the library → publish → [`Beat::tick`] → [`Systemd::ping`] } until
-//! the node reports a termination request (SIGTERM or SIGINT).
+//! ([`TopicsConfig::load`] and its own) → [`open_stage_node`] → open ports
+//! → [`Systemd::ready`] → loop { wait in a `WaitSet` → take → call the
+//! library → publish → [`Beat::tick`] → [`Systemd::ping`] } until the node
+//! reports a termination request (SIGTERM or SIGINT).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
