@@ -481,8 +481,6 @@ struct Pass {
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
-    /// The other pass's projection, where there is one.
-    other: Option<project::Projection>,
 }
 
 impl RobustDetector {
@@ -596,26 +594,23 @@ impl RobustDetector {
             .map(|h| half_res_hint(h, frame.width(), frame.height()));
         let params = &self.params;
         let sums = &self.sums;
-        let search = |pass: &mut Pass, projection: &project::Projection| pass.run(params, sums, projection, hint_half);
-        let [first, second] = &mut self.passes;
-        (first.other, second.other) = if self.used == 2 {
-            (Some(projections[1]), Some(projections[0]))
-        } else {
-            (None, None)
+        // Each pass searches its own projection and reads the other's too
+        // (`lane_period_both`).
+        let search = |pass: &mut Pass, own: &project::Projection, other: Option<&project::Projection>| {
+            pass.run(params, sums, own, other, hint_half)
         };
+        let [first, second] = &mut self.passes;
+        let [p0, p1] = &projections;
         let results = match (&mut self.worker, self.used) {
             (Some(worker), 2) => {
                 let (a, b) = worker.join(
-                    || search(first, &projections[0]),
-                    worker::Job::new(second, params, sums, projections[1], hint_half),
+                    || search(first, p0, Some(p1)),
+                    worker::Job::new(second, params, sums, *p1, Some(*p0), hint_half),
                 );
                 [Some(a), Some(b)]
             }
-            (_, 2) => [
-                Some(search(first, &projections[0])),
-                Some(search(second, &projections[1])),
-            ],
-            _ => [Some(search(first, &projections[0])), None],
+            (_, 2) => [Some(search(first, p0, Some(p1))), Some(search(second, p1, Some(p0)))],
+            _ => [Some(search(first, p0, None)), None],
         };
         // Stage times are summed over the passes (CPU time; with two
         // threads the wall time is shorter). The passes' winners are tried
@@ -757,20 +752,23 @@ impl Pass {
         params: &RobustParams,
         sums: &project::BlockSums,
         projection: &project::Projection,
+        other: Option<&project::Projection>,
         hint: Option<HintHalf>,
     ) -> (Option<Candidate>, StageTimings) {
         let mut laps = Laps::start();
         self.verified = 0;
-        let found = self.search(params, sums, projection, hint, &mut laps);
+        let found = self.search(params, sums, projection, other, hint, &mut laps);
         (found, laps.timings)
     }
 
-    /// The search on one projection, up to the best candidate.
+    /// The search on one projection, up to the best candidate; `other` is
+    /// the other pass's projection, where there is one.
     fn search(
         &mut self,
         params: &RobustParams,
         sums: &project::BlockSums,
         projection: &project::Projection,
+        other: Option<&project::Projection>,
         hint: Option<HintHalf>,
         laps: &mut Laps,
     ) -> Option<Candidate> {
@@ -813,12 +811,7 @@ impl Pass {
             &Raw {
                 blocks: project::BlockSampler::new(sums, projection),
             },
-            self.other
-                .as_ref()
-                .map(|p| Raw {
-                    blocks: project::BlockSampler::new(sums, p),
-                })
-                .as_ref(),
+            other.map(|p| project::BlockSampler::new(sums, p).weights()),
         );
         laps.lap(Stage::Pick);
         best
@@ -891,14 +884,14 @@ impl Pass {
 
     /// Pairs the peaks, verifies the best pairs on the image, and returns the
     /// most confident (hinted candidates first when they verify). `raw` reads
-    /// the frame in this pass's projection, `raw_other` in the other pass's
-    /// (for [`RobustParams::lane_period_both`]).
+    /// the frame in this pass's projection; `other` is the other pass's
+    /// projection's plane weights (for [`RobustParams::lane_period_both`]).
     fn best_candidate(
         &mut self,
         params: &RobustParams,
         hint: Option<HintHalf>,
         raw: &Raw,
-        raw_other: Option<&Raw>,
+        other: Option<[f32; 3]>,
     ) -> Option<Candidate> {
         let p = params;
         let (min_w, max_w) = width_range(p, self.proj.width());
@@ -1065,7 +1058,9 @@ impl Pass {
             let c = &mut verified[i];
             c.through = self.floor_through(c);
             c.repeat = self.repeats(c);
-            let other = raw_other.filter(|_| params.lane_period_both && c.ends_in_frame.is_none());
+            let other = other
+                .as_ref()
+                .filter(|_| params.lane_period_both && c.ends_in_frame.is_none());
             c.period = self.interior_period(raw, other, c);
             c.floor_checked = true;
             let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
@@ -1373,8 +1368,10 @@ impl Pass {
     ///
     /// Rules: along the axis, every 1 px (half resolution) inside the frame,
     /// the mean of the frame's own grey levels in `raw`'s projection, and
-    /// with `other` in that one's too (the result is then the larger of the
-    /// two profiles' values; both read the same blocks)
+    /// with `other` (another projection's plane weights, as
+    /// [`BlockSampler::weights`](project::BlockSampler::weights)) in that
+    /// one's too (the result is then the larger of the two profiles' values;
+    /// both read the same blocks)
     /// (unclamped: the normalised plane clips a dark lane flat) at 5 points
     /// over 20–80 % of the width, each interpolated bilinearly between the
     /// four nearest half-resolution blocks (with the nearest block instead, a
@@ -1394,14 +1391,13 @@ impl Pass {
     /// band-passed profile's RMS is under [`PERIOD_MIN_RMS`] grey levels (a
     /// smooth interior's residual is noise and quantisation, whatever its
     /// shape).
-    fn interior_period(&self, raw: &Raw, other: Option<&Raw>, c: &Candidate) -> f32 {
+    fn interior_period(&self, raw: &Raw, other: Option<&[f32; 3]>, c: &Candidate) -> f32 {
         const MAX_STEPS: usize = 512;
         let (w, h) = (self.proj.width(), self.proj.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let stations = c.stations();
         let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let k_other = other.map(|o| o.blocks.weights());
         let mut profile = [0f32; MAX_STEPS];
         let mut profile_other = [0f32; MAX_STEPS];
         let mut n = 0;
@@ -1417,7 +1413,7 @@ impl Pass {
             for k in 0..5 {
                 let u = ul + (0.2 + 0.15 * k as f32) * width;
                 let (x, y) = (px + u * m.0 + cx, py + u * m.1 + cy);
-                match raw.blocks.at_bilinear_pair(x, y, k_other.as_ref()) {
+                match raw.blocks.at_bilinear_pair(x, y, other) {
                     Some((v, v_other)) => {
                         sum += v;
                         sum_other += v_other;

@@ -36,6 +36,7 @@ pub(super) struct Job {
     params: *const RobustParams,
     sums: *const BlockSums,
     projection: Projection,
+    other: Option<Projection>,
     hint: Option<HintHalf>,
 }
 
@@ -45,12 +46,14 @@ pub(super) struct Job {
 unsafe impl Send for Job {}
 
 impl Job {
-    /// The job of running `pass` on the frame behind `sums` with `projection`.
+    /// The job of running `pass` on the frame behind `sums` with
+    /// `projection` (and `other`, the other pass's projection).
     pub(super) fn new(
         pass: &mut Pass,
         params: &RobustParams,
         sums: &BlockSums,
         projection: Projection,
+        other: Option<Projection>,
         hint: Option<HintHalf>,
     ) -> Self {
         Job {
@@ -58,6 +61,7 @@ impl Job {
             params,
             sums,
             projection,
+            other,
             hint,
         }
     }
@@ -70,7 +74,7 @@ impl Job {
     unsafe fn run(&self) -> PassResult {
         // SAFETY: see the function's contract.
         let (pass, params, sums) = unsafe { (&mut *self.pass, &*self.params, &*self.sums) };
-        pass.run(params, sums, &self.projection, self.hint)
+        pass.run(params, sums, &self.projection, self.other.as_ref(), self.hint)
     }
 }
 
