@@ -3,7 +3,7 @@
 //! through a band or hidden under it, a band alone or one of a periodic
 //! set, a lane stripe with its tiles' grout across it or a plain band (in
 //! the band's own projection or only in the other), a slanted pipe with a
-//! thin highlight along it, a
+//! thin highlight along it, a pipe with a broad highlight along its middle, a
 //! pipe that ends in view from the near field or from the far field,
 //! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, and a
@@ -516,4 +516,56 @@ fn a_strongly_bending_pipe_verifies_as_one_bent_band_along_its_whole_length() {
             "{d:?}"
         );
     }
+}
+
+#[test]
+fn a_highlight_along_a_pipe_gives_way_to_the_pipe_around_it() {
+    // A yellow pipe, 120 px wide, on a grey-green floor of about its
+    // brightness (its edges are a change of hue), with a bright specular
+    // stripe 26 px wide along its middle (a change of brightness). Each
+    // colour pass finds one of the two nested bands; the pipe is the outer.
+    let (angle, offset, width, stripe) = (20.0f32, -60.0f32, 120.0f32, 26.0f32);
+    let mut planes = [Canvas::floor(100.0), Canvas::floor(125.0), Canvas::floor(110.0)];
+    for (plane, (pipe, shine)) in planes
+        .iter_mut()
+        .zip([(150.0f32, 245.0f32), (135.0, 245.0), (45.0, 225.0)])
+    {
+        plane.mottle(12.0);
+        plane.band(angle, offset, width, -1e4, 1e4, |_| pipe, |_, _| false);
+        plane.band(angle, offset, stripe, -1e4, 1e4, |_| shine, |_, _| false);
+    }
+    let frame = rgb_frame([&planes[0], &planes[1], &planes[2]]);
+    let detect = |prefer_outer: bool| {
+        let mut det = RobustDetector::new(RobustParams {
+            prefer_outer,
+            ..Default::default()
+        });
+        let d = det.detect(&frame.view(), None);
+        // The scene: one pass's best band is the stripe, the other's the pipe.
+        let mut widths: Vec<f64> = (0..det.passes())
+            .filter_map(|k| det.candidates(k).first().and_then(|c| c.measure(W, H)))
+            .map(|m| m.width_px)
+            .collect();
+        widths.sort_by(f64::total_cmp);
+        assert!(
+            widths.len() == 2 && (widths[0] - stripe as f64).abs() <= 6.0 && (widths[1] - width as f64).abs() <= 6.0,
+            "the passes' best widths {widths:?}"
+        );
+        d
+    };
+    // Without the rule the stripe outranks the pipe (the scene tests the
+    // rule); with it the pipe is reported.
+    let off = detect(false);
+    assert!(off.found && (off.width_px - stripe).abs() <= 6.0, "{off:?}");
+    let on = detect(true);
+    assert!(on.found, "{on:?}");
+    assert!(
+        (on.width_px - width).abs() <= 6.0,
+        "reported width {} (pipe {width})",
+        on.width_px
+    );
+    assert!(
+        (on.offset_px - offset).abs() <= 4.0 && (on.angle_deg - angle).abs() <= 1.0,
+        "{on:?}"
+    );
 }

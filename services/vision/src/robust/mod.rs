@@ -52,7 +52,10 @@
 //! 7. **Between the passes**: steps 1–6 run on two colour projections, and
 //!    each pass's winner is ranked by its score plus the best score the
 //!    other pass gave a candidate on the same two edges
-//!    ([`RobustParams::cross_support`]). The better is measured; if it
+//!    ([`RobustParams::cross_support`]); when both are reportable and the
+//!    first lies inside the second at under half its width, the second
+//!    comes first (a pipe's highlight is a band inside the pipe:
+//!    [`RobustParams::prefer_outer`]). The better is measured; if it
 //!    measures narrower than [`RobustParams::min_width`] at the middle row,
 //!    the other pass's winner, if reportable, is measured instead.
 //!
@@ -183,6 +186,14 @@ pub struct RobustParams {
     /// that only one of them shows (a cylinder's shaded half, a lane beside
     /// the pipe). 0 compares the winners by their own scores.
     pub cross_support: f32,
+    /// When both passes' winners are reportable and the first-ranked lies
+    /// inside the other (edges within 6° of the other's, both inside it by
+    /// at least 2 half-resolution px, under half its width), try the outer
+    /// first: a pipe's specular highlight is a bright band inside the pipe,
+    /// and the projection that shows it best may not show the pipe's edges.
+    /// (A band around a pipe, such as the pipe with its cast shadow, is at
+    /// least half as wide as the pipe, so it is not taken.)
+    pub prefer_outer: bool,
     /// Rows around the middle row used to refine the edges, as a fraction of
     /// the frame height (each side).
     pub refine_band: f32,
@@ -240,6 +251,7 @@ impl Default for RobustParams {
             stair_penalty: 0.3,
             min_confidence: 0.45,
             cross_support: 1.0,
+            prefer_outer: true,
             refine_band: 0.21,
             walk_band: 0.06,
             fit_bends: true,
@@ -630,10 +642,16 @@ impl RobustDetector {
                 winners[k] = Some((c, rank(&c, support, &self.params)));
             }
         }
-        let order = match &winners {
+        let mut order = match &winners {
             [Some(a), Some(b)] if b.1 > a.1 => [1, 0],
             _ => [0, 1],
         };
+        if let [Some(a), Some(b)] = &winners {
+            let (first, second) = if order[0] == 0 { (a, b) } else { (b, a) };
+            if self.params.prefer_outer && first.1 .0 && second.1 .0 && nested_in(&first.0, &second.0) {
+                order.swap(0, 1);
+            }
+        }
         let mut laps = Laps::start();
         let tried = order.into_iter().filter_map(|k| winners[k].map(|(c, _)| (k, c)));
         for (i, (k, c)) in tried.enumerate() {
@@ -2553,6 +2571,17 @@ fn overlaps(a: &Candidate, b: &Candidate) -> bool {
             && a.left.rho < b.right.rho
             && b.left.rho < a.right.rho
     }
+}
+
+/// Whether `inner` lies inside `outer`: left edges within 4° (without the
+/// ±90° wrap), both of `inner`'s edges at least 2 half-resolution px
+/// inside `outer`'s, and `inner` under half as wide.
+fn nested_in(inner: &Candidate, outer: &Candidate) -> bool {
+    (inner.left.angle - outer.left.angle).abs() < 6.0
+        && (inner.right.angle - outer.right.angle).abs() < 6.0
+        && inner.left.rho > outer.left.rho + 2.0
+        && inner.right.rho < outer.right.rho - 2.0
+        && inner.right.rho - inner.left.rho < 0.5 * (outer.right.rho - outer.left.rho)
 }
 
 /// Length of `line`'s intersection with the w×h plane.
