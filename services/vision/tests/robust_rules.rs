@@ -4,7 +4,8 @@
 //! set, a lane stripe with its tiles' grout across it or a plain band (in
 //! the band's own projection or only in the other), a slanted pipe with a
 //! thin highlight along it, a pipe with a broad highlight along its middle, a
-//! pipe that ends in view from the near field or from the far field,
+//! band spanning several ripple crests or a shaded pipe, a pipe that ends in
+//! view from the near field or from the far field,
 //! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, and a
 //! bending pipe measured by its tangent at the middle row.
@@ -567,5 +568,50 @@ fn a_highlight_along_a_pipe_gives_way_to_the_pipe_around_it() {
     assert!(
         (on.offset_px - offset).abs() <= 4.0 && (on.angle_deg - angle).abs() <= 1.0,
         "{on:?}"
+    );
+}
+
+#[test]
+fn a_band_spanning_several_ripple_crests_is_not_one_pipe() {
+    // Two bands 160 px wide, 30 grey levels above the floor: one with
+    // ripple crests along it inside (a sinusoid across, 16 px period,
+    // ±25 levels, as a patch of sand ripples lit brighter than the rest),
+    // one shaded as a cylinder. The rippled one holds a line along it for
+    // every crest's flank; the pipe's interior holds none. (The floor is
+    // mottled: a flat one would make the projection's gain clip the band
+    // flat.)
+    let (angle, offset, width) = (15.0f32, 40.0f32, 160.0f32);
+    let band = |ripples: bool| {
+        let mut c = Canvas::floor(100.0);
+        c.mottle(40.0);
+        let f = move |u: f32| {
+            if ripples {
+                130.0 + 25.0 * (std::f32::consts::TAU * u * width / 16.0).sin()
+            } else {
+                cylinder(130.0, 30.0)(u)
+            }
+        };
+        c.band(angle, offset, width, -1e4, 1e4, f, |_, _| false);
+        c.frame()
+    };
+    let measure = |frame: &FrameBuf, penalty: f32| {
+        let mut det = RobustDetector::new(RobustParams {
+            inner_lines_penalty: penalty,
+            ..Default::default()
+        });
+        det.detect(&frame.view(), None);
+        let c = candidate_at(&det, angle as f64, offset as f64).expect("the band is a candidate");
+        assert!(c.floor_checked, "{c:?}");
+        c
+    };
+    let (rippled, pipe) = (band(true), band(false));
+    let pipe_c = measure(&pipe, 0.5);
+    assert!(pipe_c.inner_lines <= 2, "{pipe_c:?}");
+    let with = measure(&rippled, 0.5);
+    let without = measure(&rippled, 1.0);
+    assert!(with.inner_lines >= 14, "{with:?}");
+    assert!(
+        (with.confidence - 0.5 * without.confidence).abs() <= 0.01,
+        "{with:?}\n{without:?}"
     );
 }

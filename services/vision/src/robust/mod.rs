@@ -29,8 +29,9 @@
 //!    grout across a painted lane, ripples through a shadow: interior and
 //!    flanks correlated along the axis) is part of the floor and loses most
 //!    of its score; so does a band with bands like it on both sides
-//!    (ripple troughs) and one whose interior varies across by more than
-//!    its step to the bed. A pipe that enters across the border and ends inside
+//!    (ripple troughs), one whose interior varies across by more than
+//!    its step to the bed, and one with many lines along it inside
+//!    (several ripple crests: [`Candidate::inner_lines`]). A pipe that enters across the border and ends inside
 //!    the frame is judged on its own stretch when that stretch is long
 //!    enough ([`RobustParams::min_end_length`]). A band that contains a
 //!    narrower candidate sharing one of its edges, with the strip between at
@@ -161,6 +162,13 @@ pub struct RobustParams {
     pub lane_period: (f32, f32),
     /// Factor on the score and confidence of such a band.
     pub lane_penalty: f32,
+    /// A band with many lines along it inside ([`Candidate::inner_lines`])
+    /// spans several ripples or stripes: from the first count its score and
+    /// confidence fall linearly, to `inner_lines_penalty` times at the
+    /// second.
+    pub inner_lines: (f32, f32),
+    /// Factor on the score and confidence of such a band.
+    pub inner_lines_penalty: f32,
     /// Measure [`Candidate::period`] in the other pass's projection too and
     /// take the larger, for bands that do not end in the frame: the grout
     /// across a lane often shows in one projection only (brightness, not
@@ -246,6 +254,8 @@ impl Default for RobustParams {
             repeat_penalty: 0.3,
             lane_period: (0.35, 0.5),
             lane_penalty: 0.2,
+            inner_lines: (8.0, 14.0),
+            inner_lines_penalty: 0.5,
             lane_period_both: true,
             stair: (0.15, 0.65),
             stair_penalty: 0.3,
@@ -314,6 +324,12 @@ pub struct Candidate {
     /// [`RobustParams::lane_period_both`], the larger of its values in the
     /// two passes' projections.
     pub period: f32,
+    /// How many of the pass's peak lines (either polarity, at least half as
+    /// strong as the weaker edge) run along the band inside it: a pipe's
+    /// interior holds a few at most (a highlight's two edges, a growth
+    /// patch's), a band spanning several ripple crests holds two per
+    /// crest. Measured with `through`.
+    pub inner_lines: u32,
     /// Whether `through`, `repeat` and `period` were measured (only the best
     /// few are).
     pub floor_checked: bool,
@@ -1080,10 +1096,12 @@ impl Pass {
                 .as_ref()
                 .filter(|_| params.lane_period_both && c.ends_in_frame.is_none());
             c.period = self.interior_period(raw, other, c);
+            c.inner_lines = self.interior_lines(c);
             c.floor_checked = true;
             let f = ramp(c.through.abs(), params.floor_through, params.floor_penalty)
                 * ramp(c.repeat, params.repeat, params.repeat_penalty)
-                * ramp(c.period, params.lane_period, params.lane_penalty);
+                * ramp(c.period, params.lane_period, params.lane_penalty)
+                * ramp(c.inner_lines as f32, params.inner_lines, params.inner_lines_penalty);
             c.score *= f;
             c.confidence *= f;
         }
@@ -1591,6 +1609,48 @@ impl Pass {
         } else {
             r
         }
+    }
+
+    /// How many of this pass's peak lines ([`Candidate::inner_lines`]) lie
+    /// inside the band of `c` and along it.
+    ///
+    /// Rules: a peak counts when its angle (brought to the side of the ±90°
+    /// wrap where `c`'s left edge is) is within [`INNER_ANGLE_DEG`] of the
+    /// pair's mean angle, its votes are at least [`INNER_VOTES`] times the
+    /// weaker edge's, and its position across the band (from the left edge,
+    /// along the pair's mean normal) is more than [`INNER_MARGIN_PX`] inside
+    /// both edges. Either polarity counts.
+    fn interior_lines(&self, c: &Candidate) -> u32 {
+        let width = pair_width(&c.left, &c.right);
+        let mut n = 0;
+        for p in &self.peaks {
+            let mut l = LineHalf {
+                angle: p.angle_deg(),
+                rho: p.rho,
+            };
+            let d = l.angle - c.left.angle;
+            if d > 90.0 {
+                l = LineHalf {
+                    angle: l.angle - 180.0,
+                    rho: -l.rho,
+                };
+            } else if d < -90.0 {
+                l = LineHalf {
+                    angle: l.angle + 180.0,
+                    rho: -l.rho,
+                };
+            }
+            if (l.angle - mean_angle(c.left.angle, c.right.angle)).abs() > INNER_ANGLE_DEG
+                || (p.votes as f32) < INNER_VOTES * c.votes as f32
+            {
+                continue;
+            }
+            let u = pair_width(&c.left, &l);
+            if u > INNER_MARGIN_PX && u < width - INNER_MARGIN_PX {
+                n += 1;
+            }
+        }
+        n
     }
 
     /// Whether the band of `c` repeats beside itself, as ripple troughs do.
@@ -2268,6 +2328,15 @@ const WALK_STEP: f32 = 3.0;
 pub const CROSS_ANGLE_DEG: f32 = 3.0;
 /// The distance part of that rule, px at half resolution.
 pub const CROSS_RHO_PX: f32 = 4.0;
+/// [`Candidate::inner_lines`]: a peak runs along the band when within this
+/// of its mean angle, degrees.
+pub const INNER_ANGLE_DEG: f32 = 4.0;
+/// [`Candidate::inner_lines`]: the smallest votes counted, relative to the
+/// band's weaker edge.
+pub const INNER_VOTES: f32 = 0.5;
+/// [`Candidate::inner_lines`]: how far inside both edges a line must lie,
+/// px at half resolution (the edges' own neighbouring peaks stay out).
+pub const INNER_MARGIN_PX: f32 = 3.0;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
 /// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
