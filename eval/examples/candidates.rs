@@ -6,7 +6,8 @@
 //! `cargo run --release -p pipetrack-eval --example candidates -- IMAGE...`
 //! prints every candidate and each pass's tile grid;
 //! `-- --projections DIR IMAGE...` also writes each pass's half-resolution
-//! projection to DIR as `<stem>.pass<k>.png`; `-- --classify IMAGE...`
+//! projection to DIR as `<stem>.pass<k>.png`, and `-- [--projections DIR]
+//! --peaks IMAGE...` lists each pass's accumulator peaks; `-- --classify IMAGE...`
 //! prints one line per image: what became of the candidate nearest the truth.
 
 use std::path::Path;
@@ -151,6 +152,11 @@ fn main() {
         dump = Some(std::path::PathBuf::from(args[1].clone()));
         args.drain(..2);
     }
+    // `--peaks`: also list each pass's accumulator peaks.
+    let show_peaks = args.first().map(String::as_str) == Some("--peaks");
+    if show_peaks {
+        args.remove(0);
+    }
     for arg in args.drain(..) {
         let path = Path::new(&arg);
         let frame = match pipetrack_eval::images::load_frame(path) {
@@ -190,6 +196,14 @@ fn main() {
                 detector.peaks(k).len(),
                 detector.tile_grid(k)
             );
+            if show_peaks {
+                let list: Vec<String> = detector
+                    .peaks(k)
+                    .iter()
+                    .map(|p| format!("{}:{:.0}:{:?}:{}", p.angle_deg(), p.rho, p.polarity, p.votes))
+                    .collect();
+                println!("  peaks (angle:rho:polarity:votes) {}", list.join(" "));
+            }
             for c in detector.candidates(k) {
                 let m = c.measure(frame.view().width(), frame.view().height());
                 let (a, o, w) = m.map_or((f64::NAN, f64::NAN, f64::NAN), |m| {
