@@ -29,11 +29,11 @@
 //!    grout across a painted lane, ripples through a shadow: interior and
 //!    flanks correlated along the axis) is part of the floor and loses most
 //!    of its score; so does a band with bands like it on both sides
-//!    (ripple troughs), one whose interior varies across by more than
-//!    its step to the bed, and one with many lines along it inside
-//!    (several ripple crests: [`Candidate::inner_lines`]). A pipe that enters across the border and ends inside
-//!    the frame is judged on its own stretch when that stretch is long
-//!    enough ([`RobustParams::min_end_length`]). A band that contains a
+//!    (ripple troughs), one whose interior varies across by more than its
+//!    step to the bed, and one with many lines along it inside (several
+//!    ripple crests: [`Candidate::inner_lines`]). A pipe that enters across
+//!    the border and ends inside the frame is judged on its own stretch
+//!    when that stretch is long enough ([`RobustParams::min_end_length`]). A band that contains a
 //!    narrower candidate sharing one of its edges, with the strip between at
 //!    a level between that candidate's interior and the bed, is a pipe with
 //!    its cast shadow and gives way to the narrower band ([`Candidate::stair`]).
@@ -328,10 +328,10 @@ pub struct Candidate {
     /// strong as the weaker edge) run along the band inside it: a pipe's
     /// interior holds a few at most (a highlight's two edges, a growth
     /// patch's), a band spanning several ripple crests holds two per
-    /// crest. Measured with `through`.
+    /// crest.
     pub inner_lines: u32,
-    /// Whether `through`, `repeat` and `period` were measured (only the best
-    /// few are).
+    /// Whether `through`, `repeat`, `period` and `inner_lines` were
+    /// measured (only the best few are).
     pub floor_checked: bool,
     /// Rows (centred, half resolution, top first) of the longest stretch of
     /// good stations along the axis (single failing stations bridged).
@@ -403,6 +403,26 @@ pub struct LineHalf {
 }
 
 impl LineHalf {
+    /// The same line with its angle brought within 90° of `angle` (for
+    /// lines near ±90°, which may sit on either side of the wrap): ±180°
+    /// with ρ negated when it is further.
+    fn beside(self, angle: f32) -> LineHalf {
+        let d = self.angle - angle;
+        if d > 90.0 {
+            LineHalf {
+                angle: self.angle - 180.0,
+                rho: -self.rho,
+            }
+        } else if d < -90.0 {
+            LineHalf {
+                angle: self.angle + 180.0,
+                rho: -self.rho,
+            }
+        } else {
+            self
+        }
+    }
+
     fn normal(&self) -> (f32, f32) {
         let a = self.angle.to_radians();
         (a.cos(), a.sin())
@@ -662,9 +682,11 @@ impl RobustDetector {
             [Some(a), Some(b)] if b.1 > a.1 => [1, 0],
             _ => [0, 1],
         };
-        if let [Some(a), Some(b)] = &winners {
+        // A reportable winner inside the other's reportable winner, under
+        // half its width, is a highlight on that pipe (`prefer_outer`).
+        if let [Some((a, (a_ok, _))), Some((b, (b_ok, _)))] = &winners {
             let (first, second) = if order[0] == 0 { (a, b) } else { (b, a) };
-            if self.params.prefer_outer && first.1 .0 && second.1 .0 && nested_in(&first.0, &second.0) {
+            if self.params.prefer_outer && *a_ok && *b_ok && nested_in(first, second) {
                 order.swap(0, 1);
             }
         }
@@ -1624,22 +1646,11 @@ impl Pass {
         let width = pair_width(&c.left, &c.right);
         let mut n = 0;
         for p in &self.peaks {
-            let mut l = LineHalf {
+            let l = LineHalf {
                 angle: p.angle_deg(),
                 rho: p.rho,
-            };
-            let d = l.angle - c.left.angle;
-            if d > 90.0 {
-                l = LineHalf {
-                    angle: l.angle - 180.0,
-                    rho: -l.rho,
-                };
-            } else if d < -90.0 {
-                l = LineHalf {
-                    angle: l.angle + 180.0,
-                    rho: -l.rho,
-                };
             }
+            .beside(c.left.angle);
             if (l.angle - mean_angle(c.left.angle, c.right.angle)).abs() > INNER_ANGLE_DEG
                 || (p.votes as f32) < INNER_VOTES * c.votes as f32
             {
@@ -2337,6 +2348,13 @@ pub const INNER_VOTES: f32 = 0.5;
 /// [`Candidate::inner_lines`]: how far inside both edges a line must lie,
 /// px at half resolution (the edges' own neighbouring peaks stay out).
 pub const INNER_MARGIN_PX: f32 = 3.0;
+/// [`RobustParams::prefer_outer`]: how far apart in angle an inner band's
+/// edge and the outer band's on the same side may be, degrees (the two
+/// projections' lines of one pipe differ by a few).
+const NESTED_ANGLE_DEG: f32 = 6.0;
+/// [`RobustParams::prefer_outer`]: how far inside the outer band's edges
+/// the inner band's must lie, half-resolution px.
+const NESTED_INSIDE_PX: f32 = 2.0;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
 /// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
@@ -2526,19 +2544,7 @@ fn order_pair(a: LineHalf, a_pol: Polarity, b: LineHalf) -> Option<(LineHalf, Li
         Polarity::Rising
     };
     // Lines near ±90° may sit on either side of the wrap; bring b next to a.
-    let mut b = b;
-    let d = b.angle - a.angle;
-    if d > 90.0 {
-        b = LineHalf {
-            angle: b.angle - 180.0,
-            rho: -b.rho,
-        };
-    } else if d < -90.0 {
-        b = LineHalf {
-            angle: b.angle + 180.0,
-            rho: -b.rho,
-        };
-    }
+    let b = b.beside(a.angle);
     // Flipping a line's normal swaps its polarity.
     let b_pol = if (b.angle - a.angle).abs() > 90.0 { a_pol } else { other };
     if b_pol == a_pol {
@@ -2642,15 +2648,27 @@ fn overlaps(a: &Candidate, b: &Candidate) -> bool {
     }
 }
 
-/// Whether `inner` lies inside `outer`: left edges within 4° (without the
-/// ±90° wrap), both of `inner`'s edges at least 2 half-resolution px
-/// inside `outer`'s, and `inner` under half as wide.
+/// Whether `inner` lies inside `outer` ([`RobustParams::prefer_outer`]):
+/// with all four lines brought beside `outer`'s left edge across the ±90°
+/// wrap ([`LineHalf::beside`]) and each pair ordered by ρ, each of
+/// `inner`'s edges within [`NESTED_ANGLE_DEG`] of `outer`'s on its side and
+/// at least [`NESTED_INSIDE_PX`] inside it, and `inner`'s ρ gap under half
+/// of `outer`'s.
 fn nested_in(inner: &Candidate, outer: &Candidate) -> bool {
-    (inner.left.angle - outer.left.angle).abs() < 6.0
-        && (inner.right.angle - outer.right.angle).abs() < 6.0
-        && inner.left.rho > outer.left.rho + 2.0
-        && inner.right.rho < outer.right.rho - 2.0
-        && inner.right.rho - inner.left.rho < 0.5 * (outer.right.rho - outer.left.rho)
+    let beside = |c: &Candidate| {
+        let (a, b) = (c.left.beside(outer.left.angle), c.right.beside(outer.left.angle));
+        if a.rho <= b.rho {
+            (a, b)
+        } else {
+            (b, a)
+        }
+    };
+    let ((il, ir), (ol, or)) = (beside(inner), beside(outer));
+    (il.angle - ol.angle).abs() < NESTED_ANGLE_DEG
+        && (ir.angle - or.angle).abs() < NESTED_ANGLE_DEG
+        && il.rho > ol.rho + NESTED_INSIDE_PX
+        && ir.rho < or.rho - NESTED_INSIDE_PX
+        && ir.rho - il.rho < 0.5 * (or.rho - ol.rho)
 }
 
 /// Length of `line`'s intersection with the w×h plane.
@@ -2727,6 +2745,41 @@ fn fit_line(pts: &[(f32, f32)], like: &LineHalf) -> Option<LineHalf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn beside_brings_a_line_across_the_wrap_with_its_rho_negated() {
+        let l = LineHalf {
+            angle: -88.0,
+            rho: 10.0,
+        };
+        assert_eq!(
+            l.beside(89.0),
+            LineHalf {
+                angle: 92.0,
+                rho: -10.0
+            }
+        );
+        assert_eq!(l.beside(-80.0), l);
+        let r = LineHalf { angle: 87.0, rho: -4.0 };
+        assert_eq!(r.beside(-89.0), LineHalf { angle: -93.0, rho: 4.0 });
+    }
+
+    #[test]
+    fn nested_in_takes_a_narrow_band_inside_a_wide_one_on_either_side_of_the_wrap() {
+        let outer = band((20.0, -30.0), (22.0, 30.0), 1.0, 0.0, 0.0);
+        // Inside, under half the width, edges within 6°.
+        assert!(nested_in(&band((24.0, -10.0), (24.0, 5.0), 1.0, 0.0, 0.0), &outer));
+        // Not under half the width; touching the outer edge; 7° off.
+        assert!(!nested_in(&band((20.0, -20.0), (22.0, 15.0), 1.0, 0.0, 0.0), &outer));
+        assert!(!nested_in(&band((20.0, -29.0), (22.0, -10.0), 1.0, 0.0, 0.0), &outer));
+        assert!(!nested_in(&band((27.0, -10.0), (27.0, 5.0), 1.0, 0.0, 0.0), &outer));
+        assert!(!nested_in(&outer, &band((24.0, -10.0), (24.0, 5.0), 1.0, 0.0, 0.0)));
+        // A horizontal pipe: the outer band's lines at +89°, the inner's at
+        // −89° (the same direction across the wrap, ρ negated).
+        let outer = band((89.0, -30.0), (89.0, 30.0), 1.0, 0.0, 0.0);
+        assert!(nested_in(&band((-89.0, -5.0), (-89.0, 10.0), 1.0, 0.0, 0.0), &outer));
+        assert!(!nested_in(&band((-89.0, -25.0), (-89.0, 40.0), 1.0, 0.0, 0.0), &outer));
+    }
 
     /// The rule of [`nms_row`], pixel by pixel with branches.
     fn nms_reference(mag: &[u16], gx: &[i16], gy: &[i16], w: usize, i: usize, thresh: u16) -> bool {
