@@ -33,10 +33,11 @@
 //!    step to the bed, and one with many lines along it inside (several
 //!    ripple crests: [`Candidate::inner_lines`]). A pipe that enters across
 //!    the border and ends inside the frame is judged on its own stretch
-//!    when that stretch is long enough ([`RobustParams::min_end_length`]). A band that contains a
-//!    narrower candidate sharing one of its edges, with the strip between at
-//!    a level between that candidate's interior and the bed, is a pipe with
-//!    its cast shadow and gives way to the narrower band ([`Candidate::stair`]).
+//!    when that stretch is long enough ([`RobustParams::min_end_length`]).
+//!    A band that contains a narrower candidate sharing one of its edges,
+//!    with the strip between at a level between that candidate's interior
+//!    and the bed, is a pipe with its cast shadow and gives way to the
+//!    narrower band ([`Candidate::stair`]).
 //!    The edges may spread more when the pair narrows towards the top of the
 //!    frame, as perspective makes a pipe on the floor
 //!    ([`RobustParams::max_perspective_ratio`]).
@@ -1450,17 +1451,16 @@ impl Pass {
     /// smooth interior's residual is noise and quantisation, whatever its
     /// shape).
     fn interior_period(&self, raw: &Raw, other: Option<&[f32; 3]>, c: &Candidate) -> f32 {
-        const MAX_STEPS: usize = 512;
         let (w, h) = (self.proj.width(), self.proj.height());
         let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         let stations = c.stations();
         let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let mut profile = [0f32; MAX_STEPS];
-        let mut profile_other = [0f32; MAX_STEPS];
+        let mut profile = [0f32; AXIS_MAX_STEPS];
+        let mut profile_other = [0f32; AXIS_MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;
-        'stations: while t <= reach && n < MAX_STEPS {
+        'stations: while t <= reach && n < AXIS_MAX_STEPS {
             let ((px, py), ul, ur) = stations.at(t);
             t += 1.0;
             let width = ur - ul;
@@ -1494,13 +1494,13 @@ impl Pass {
     }
 
     /// How strongly `profile` (one value per half-resolution px along a
-    /// band's axis, at most 512) repeats at a tile's pitch: the rules of
-    /// [`interior_period`](Self::interior_period) after the sampling.
+    /// band's axis, at most [`AXIS_MAX_STEPS`]) repeats at a tile's pitch:
+    /// the rules of [`interior_period`](Self::interior_period) after the
+    /// sampling.
     fn comb_strength(profile: &[f32]) -> f32 {
-        const MAX_STEPS: usize = 512;
-        let n = profile.len().min(MAX_STEPS);
+        let n = profile.len().min(AXIS_MAX_STEPS);
         // Running means by prefix sums.
-        let mut prefix = [0f32; MAX_STEPS + 1];
+        let mut prefix = [0f32; AXIS_MAX_STEPS + 1];
         for k in 0..n {
             prefix[k + 1] = prefix[k] + profile[k];
         }
@@ -1508,7 +1508,7 @@ impl Pass {
             let (a, b) = (k.saturating_sub(r), (k + r + 1).min(n));
             (prefix[b] - prefix[a]) / (b - a) as f32
         };
-        let mut band = [0f32; MAX_STEPS];
+        let mut band = [0f32; AXIS_MAX_STEPS];
         for (k, v) in band[..n].iter_mut().enumerate() {
             *v = box_mean(k, PERIOD_SMOOTH) - box_mean(k, PERIOD_DETREND);
         }
@@ -1520,7 +1520,7 @@ impl Pass {
         // Normalised autocorrelation at every lag from the shortest L to
         // twice the longest (sums of squares by prefix sums, products in 8
         // lanes so they vectorise).
-        let mut squares = [0f32; MAX_STEPS + 1];
+        let mut squares = [0f32; AXIS_MAX_STEPS + 1];
         for k in 0..n {
             squares[k + 1] = squares[k] + band[k] * band[k];
         }
@@ -1565,18 +1565,17 @@ impl Pass {
     /// whose responses to the grout are of opposite sign), or 0 with fewer
     /// than 16 steps or no texture.
     fn floor_through(&self, c: &Candidate) -> f32 {
-        const MAX_STEPS: usize = 512;
         let img = &self.proj;
         let (w, h) = (img.width(), img.height());
         let stations = c.stations();
         let m = stations.across();
         let reach = (w as f32).hypot(h as f32) / 2.0;
-        let mut inner = [0f32; MAX_STEPS];
-        let mut outer_l = [0f32; MAX_STEPS];
-        let mut outer_r = [0f32; MAX_STEPS];
+        let mut inner = [0f32; AXIS_MAX_STEPS];
+        let mut outer_l = [0f32; AXIS_MAX_STEPS];
+        let mut outer_r = [0f32; AXIS_MAX_STEPS];
         let mut n = 0;
         let mut t = -reach;
-        while t <= reach && n < MAX_STEPS {
+        while t <= reach && n < AXIS_MAX_STEPS {
             let ((px, py), ul, ur) = stations.at(t);
             t += THROUGH_STEP;
             let width = ur - ul;
@@ -1601,7 +1600,7 @@ impl Pass {
             return 0.0;
         }
         let high_pass = |v: &mut [f32]| {
-            let mut out = [0f32; MAX_STEPS];
+            let mut out = [0f32; AXIS_MAX_STEPS];
             for k in 0..v.len() {
                 let (a, b) = (k.saturating_sub(4), (k + 5).min(v.len()));
                 let mean = v[a..b].iter().sum::<f32>() / (b - a) as f32;
@@ -2355,6 +2354,10 @@ const NESTED_ANGLE_DEG: f32 = 6.0;
 /// [`RobustParams::prefer_outer`]: how far inside the outer band's edges
 /// the inner band's must lie, half-resolution px.
 const NESTED_INSIDE_PX: f32 = 2.0;
+/// Most steps of 1 half-resolution px along a band's axis that the axis
+/// profiles of [`Pass::floor_through`] and [`Pass::interior_period`] hold
+/// (the half-resolution diagonal of a 640×480 frame is 400).
+const AXIS_MAX_STEPS: usize = 512;
 /// How many of the best candidates of a pass [`Pass::floor_through`] measures.
 const FLOOR_CHECKED: usize = 3;
 /// Step along the axis of [`Pass::repeats`]' profile, half-resolution px.
