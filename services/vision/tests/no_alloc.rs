@@ -29,16 +29,36 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// The generator's standard set of 12 frames (every difficulty) for `seed`.
+/// The generator's standard set of 12 frames (every difficulty) for `seed`,
+/// then its first frame again with uniform noise of ±40 grey levels added
+/// (seeded), whose projections are noisy enough for the robust detector's
+/// harder smoothing (`noisy_plane`): passes switch between the two kernels.
 fn frames(seed: u64) -> Vec<pipetrack_common::FrameBuf> {
-    synth::standard_set(12, seed)
+    let mut frames: Vec<_> = synth::standard_set(12, seed)
         .iter()
         .map(|spec| {
             let mut f = synth::SynthFrame::new(640, 480);
             synth::render(spec, &mut f);
             f.frame
         })
-        .collect()
+        .collect();
+    let first = frames[0].view();
+    let mut state = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let data = first
+        .data()
+        .iter()
+        .map(|&v| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let n = ((state >> 33) % 81) as i32 - 40;
+            (v as i32 + n).clamp(0, 255) as u8
+        })
+        .collect();
+    let meta = first.meta();
+    let noisy = pipetrack_common::FrameBuf::from_vec(meta.width, meta.height, meta.format, data).unwrap();
+    frames.push(noisy);
+    frames
 }
 
 #[test]

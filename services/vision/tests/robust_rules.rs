@@ -7,8 +7,9 @@
 //! band spanning several ripple crests or a shaded pipe, a pipe that ends in
 //! view from the near field or from the far field,
 //! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
-//! towards the top of the frame (perspective) or towards the bottom, and a
-//! bending pipe measured by its tangent at the middle row.
+//! towards the top of the frame (perspective) or towards the bottom, a
+//! bending pipe measured by its tangent at the middle row, and a faint
+//! pipe and a rope with soft edges under strong noise.
 //!
 //! The frames are drawn here (not by the synthetic generator) so that each
 //! test controls its scene exactly: a flat floor with a little seeded noise,
@@ -87,6 +88,22 @@ impl Canvas {
                     self.v[y * W + x] = f(u);
                 }
             }
+        }
+    }
+
+    /// Adds seeded Gaussian noise of standard deviation `sigma` grey levels
+    /// to every pixel (Box–Muller on a fixed LCG, other than `frame`'s).
+    fn noise(&mut self, sigma: f32) {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 11) as f32 + 0.5) / (1u64 << 53) as f32
+        };
+        for v in &mut self.v {
+            let g = (-2.0 * uniform().ln()).sqrt() * (std::f32::consts::TAU * uniform()).cos();
+            *v += sigma * g;
         }
     }
 
@@ -614,4 +631,53 @@ fn a_band_spanning_several_ripple_crests_is_not_one_pipe() {
         (with.confidence - 0.5 * without.confidence).abs() <= 0.01,
         "{with:?}\n{without:?}"
     );
+}
+
+#[test]
+fn a_faint_pipe_in_strong_noise_is_found_once_its_noisy_projection_is_smoothed_harder() {
+    // Bands with soft edges (ramps across, as forward scatter blurs a
+    // pipe's edges under water) under Gaussian noise of σ 20 grey levels:
+    // the projection's noise is far over `noisy_plane`. A pipe 40 px wide
+    // plus 12 px ramps, 12 levels above the floor: at σ 1.5 the noise
+    // scatters the soft edges' gradient directions and no line gathers
+    // their votes; at σ 4 they do. A rope 12 px wide plus 6 px ramps, 20
+    // levels above, blurs at σ 4 to the width of a thin pipe (measured
+    // about 21 px) and is reported there without `min_width_sigmas`; with
+    // it (3 × 8 = 24 px) it is not. (A sharp-edged rope of that width and
+    // 24 levels measures 29 px at σ 4 and is reported: the condition does
+    // not catch every rope.)
+    let (angle, offset) = (-12.0f32, 60.0f32);
+    let scene = |width: f32, ramp: f32, step: f32| {
+        let mut c = Canvas::floor(100.0);
+        let total = width + 2.0 * ramp;
+        let soft = move |u: f32| {
+            let x = u * total;
+            100.0 + step * (x / ramp).min((total - x) / ramp).clamp(0.0, 1.0)
+        };
+        c.band(angle, offset, total, -1e4, 1e4, soft, |_, _| false);
+        c.noise(20.0);
+        c.frame()
+    };
+    let detect = |frame: &FrameBuf, params: RobustParams| RobustDetector::new(params).detect(&frame.view(), None);
+    let near = |d: &pipetrack_common::Detection| {
+        d.found && (d.angle_deg - angle).abs() <= 3.0 && (d.offset_px - offset).abs() <= 12.0
+    };
+    let pipe = scene(40.0, 12.0, 12.0);
+    let d = detect(&pipe, RobustParams::default());
+    assert!(near(&d), "pipe smoothed with sigma 4: {d:?}");
+    let off = RobustParams {
+        noisy_plane: f32::INFINITY,
+        ..Default::default()
+    };
+    let d = detect(&pipe, off);
+    assert!(!near(&d), "pipe smoothed with sigma 1.5: {d:?}");
+    let rope = scene(12.0, 6.0, 20.0);
+    let d = detect(&rope, RobustParams::default());
+    assert!(!d.found, "rope, with min_width_sigmas: {d:?}");
+    let unguarded = RobustParams {
+        min_width_sigmas: 0.0,
+        ..Default::default()
+    };
+    let d = detect(&rope, unguarded);
+    assert!(near(&d) && d.width_px < 24.0, "rope, without min_width_sigmas: {d:?}");
 }

@@ -7,10 +7,11 @@
 //! 1. **Colour projection** ([`project`]): one half-resolution channel along
 //!    the colour direction that carries the most local contrast, normalised
 //!    to a fixed spread (undoes turbidity's loss of contrast).
-//! 2. **Gradients**: 7-tap Gaussian (σ 1.5), then Sobel; edge points are the
-//!    non-maximum-suppressed gradient ridges above a threshold that adapts
-//!    to the frame (a percentile of the ridge strengths, never below a noise
-//!    floor).
+//! 2. **Gradients**: 7-tap Gaussian (σ 1.5; σ 4 on a projection whose
+//!    pixel noise is strong, [`RobustParams::noisy_plane`]), then Sobel;
+//!    edge points are the non-maximum-suppressed gradient ridges above a
+//!    threshold that adapts to the frame (a percentile of the ridge
+//!    strengths, never below a noise floor).
 //! 3. **Signed line voting** ([`lines`]): each edge point votes near its own
 //!    gradient direction, rising and falling edges apart.
 //! 4. **Pairing**: a pipe is a rising and a falling line, nearly parallel
@@ -58,8 +59,10 @@
 //!    first lies inside the second at under half its width, the second
 //!    comes first (a pipe's highlight is a band inside the pipe:
 //!    [`RobustParams::prefer_outer`]). The better is measured; if it
-//!    measures narrower than [`RobustParams::min_width`] at the middle row,
-//!    the other pass's winner, if reportable, is measured instead.
+//!    measures narrower than [`RobustParams::min_width`] at the middle row
+//!    (or than its pass's smoothing resolves,
+//!    [`RobustParams::min_width_sigmas`]), the other pass's winner, if
+//!    reportable, is measured instead.
 //!
 //! A search hint from the tracker (expected angle and offset with windows)
 //! makes the candidates inside the window win when they verify; otherwise the
@@ -101,6 +104,22 @@ pub struct RobustParams {
     /// 3 to 15) and sigma (0: OpenCV's rule for the size).
     pub blur_size: usize,
     pub blur_sigma: f64,
+    /// Noise of the projection (see the private `plane_noise`; grey levels of
+    /// the normalised projection, whose standard deviation is 40) above
+    /// which the pass smooths with `noisy_blur_sigma` instead (kernel size
+    /// by OpenCV's rule for the sigma: 25 taps at 4). Heavy turbidity leaves
+    /// the pipe's edges broad and the noise strong; the stronger smoothing
+    /// keeps their gradient directions, and so their votes, together.
+    pub noisy_plane: f32,
+    pub noisy_blur_sigma: f64,
+    /// Least width a pair must measure at the middle row, in multiples of
+    /// the sigma its pass smoothed with (at full resolution, twice the
+    /// half-resolution sigma). A line narrower than the smoothing measures
+    /// about two sigmas wide whatever its true width, so below this a rope
+    /// and a pipe look alike. At the defaults it binds only in a noisy pass
+    /// (3 × 8 = 24 px at sigma 4; 9 px at 1.5, under `min_width`'s 19 px
+    /// at 640 px).
+    pub min_width_sigmas: f32,
     /// Gradient noise floor: weakest edge ridge kept (L1 Sobel of the
     /// normalised projection).
     pub min_gradient: f32,
@@ -235,6 +254,9 @@ impl Default for RobustParams {
             max_perspective_ratio: 3.0,
             blur_size: 7,
             blur_sigma: 1.5,
+            noisy_plane: 18.0,
+            noisy_blur_sigma: 4.0,
+            min_width_sigmas: 3.0,
             min_gradient: 16.0,
             edge_median_factor: 1.8,
             min_line_fraction: 0.06,
@@ -511,6 +533,9 @@ struct Pass {
     morph: Plane,
     smooth: Plane,
     blur: filter::GaussianScratch,
+    /// The same for `noisy_blur_sigma` (each keeps its own kernel, so a
+    /// pass that switches between the two does not rebuild one per frame).
+    blur_noisy: filter::GaussianScratch,
     gx: edges::I16Plane,
     gy: edges::I16Plane,
     mag: Vec<u16>,
@@ -530,6 +555,9 @@ struct Pass {
     verified: usize,
     /// The tile grid seen in this pass's projection (angle modulo 90°).
     grid: Option<f32>,
+    /// The Gaussian sigma the last search smoothed with (half-resolution
+    /// px).
+    sigma: f64,
 }
 
 impl RobustDetector {
@@ -707,7 +735,9 @@ impl RobustDetector {
             // that verified at a plausible width somewhere but measures
             // narrower at the middle row is a rope or a thin line there, not
             // a pipe; the other pass's winner, if reportable, is tried next.
-            if det.width_px >= self.params.min_width * frame.width() as f32 {
+            // So does the smoothing's own width (`min_width_sigmas`).
+            let blur_width = self.params.min_width_sigmas * 2.0 * self.passes[k].sigma as f32;
+            if det.width_px >= (self.params.min_width * frame.width() as f32).max(blur_width) {
                 break;
             }
             det.found = false;
@@ -842,14 +872,16 @@ impl Pass {
         morphology::open3x3(&self.proj, &mut self.despeck, &mut self.morph);
         morphology::dilate3x3(&self.despeck, &mut self.morph);
         morphology::erode3x3(&self.morph, &mut self.despeck);
-        let ksize = (params.blur_size | 1).clamp(3, 15);
-        filter::gaussian_blur(
-            &self.despeck,
-            &mut self.smooth,
-            ksize,
-            params.blur_sigma,
-            &mut self.blur,
-        );
+        // A noisy plane (heavy turbidity, strong sensor noise, JPEG) is
+        // smoothed harder, so its gradient directions hold along an edge.
+        let (ksize, sigma, scratch) = if plane_noise(&self.proj) > params.noisy_plane {
+            let sigma = params.noisy_blur_sigma;
+            (filter::gaussian_ksize(0, sigma), sigma, &mut self.blur_noisy)
+        } else {
+            ((params.blur_size | 1).clamp(3, 15), params.blur_sigma, &mut self.blur)
+        };
+        self.sigma = sigma;
+        filter::gaussian_blur(&self.despeck, &mut self.smooth, ksize, sigma, scratch);
         laps.lap(Stage::Smooth);
         self.find_edge_points(params);
         self.corridor
@@ -2745,9 +2777,67 @@ fn fit_line(pts: &[(f32, f32)], like: &LineHalf) -> Option<LineHalf> {
     })
 }
 
+/// The noise of a plane, in its grey levels: the median absolute difference
+/// between horizontal neighbours over every 4th row (the smallest whole
+/// level that half of them reach) × 1.4826 / √2, which is the standard
+/// deviation of Gaussian pixel noise. Steps and texture barely move it (they
+/// are a minority of the differences). 0 for a plane narrower than 2 pixels.
+fn plane_noise(p: &Plane) -> f32 {
+    let (w, h) = (p.width(), p.height());
+    let mut hist = [0u32; 256];
+    let mut n = 0u32;
+    for y in (0..h).step_by(4) {
+        let row = &p.data()[y * w..(y + 1) * w];
+        for x in row.windows(2) {
+            hist[(x[0] as i32 - x[1] as i32).unsigned_abs() as usize] += 1;
+            n += 1;
+        }
+    }
+    let mut acc = 0;
+    for (b, &c) in hist.iter().enumerate() {
+        acc += c;
+        if 2 * acc >= n {
+            return 1.4826 * b as f32 / std::f32::consts::SQRT_2;
+        }
+    }
+    0.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plane_noise_is_the_pixel_noise_and_not_the_steps_of_a_scene() {
+        // Gaussian noise of σ 10 (Box–Muller on a fixed LCG) on a flat
+        // level, then the same noise on bands 20 px wide stepping by 60
+        // levels: both read 10 within a grey level; without noise, 0.
+        let mut state = 12345u64;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (w, h) = (320, 240);
+        let mut flat = vec![0u8; w * h];
+        let mut bands = vec![0u8; w * h];
+        let mut clean = vec![0u8; w * h];
+        for (i, ((f, b), c)) in flat.iter_mut().zip(bands.iter_mut()).zip(clean.iter_mut()).enumerate() {
+            let g = (-2.0 * uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * uniform()).cos();
+            let level = if (i % w / 20) % 2 == 0 { 90.0 } else { 150.0 };
+            *f = (120.0 + 10.0 * g).round().clamp(0.0, 255.0) as u8;
+            *b = (level + 10.0 * g).round().clamp(0.0, 255.0) as u8;
+            *c = level as u8;
+        }
+        let noise = |d: Vec<u8>| plane_noise(&Plane::from_vec(w, h, d).unwrap());
+        let (f, b) = (noise(flat), noise(bands));
+        assert!((f - 10.0).abs() < 1.0, "flat: {f}");
+        assert!((b - 10.0).abs() < 1.0, "bands: {b}");
+        assert_eq!(noise(clean), 0.0);
+        let narrow = Plane::from_vec(1, 240, vec![7u8; 240]).unwrap();
+        assert_eq!(plane_noise(&narrow), 0.0, "a plane 1 px wide");
+    }
 
     #[test]
     fn beside_brings_a_line_across_the_wrap_with_its_rho_negated() {
