@@ -92,15 +92,10 @@ impl Canvas {
     }
 
     /// Adds seeded Gaussian noise of standard deviation `sigma` grey levels
-    /// to every pixel (Box–Muller on a fixed LCG, other than `frame`'s).
+    /// to every pixel (Box–Muller on [`lcg`], seeded other than `frame`'s).
     fn noise(&mut self, sigma: f32) {
         let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut uniform = move || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            ((state >> 11) as f32 + 0.5) / (1u64 << 53) as f32
-        };
+        let mut uniform = move || ((lcg(&mut state) >> 11) as f32 + 0.5) / (1u64 << 53) as f32;
         for v in &mut self.v {
             let g = (-2.0 * uniform().ln()).sqrt() * (std::f32::consts::TAU * uniform()).cos();
             *v += sigma * g;
@@ -112,15 +107,21 @@ impl Canvas {
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
         let mut data = Vec::with_capacity(W * H * 3);
         for &v in &self.v {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            let noise = ((state >> 33) % 7) as f32 - 3.0;
+            let noise = ((lcg(&mut state) >> 33) % 7) as f32 - 3.0;
             let g = (v + noise).round().clamp(0.0, 255.0) as u8;
             data.extend_from_slice(&[g, g, g]);
         }
         FrameBuf::from_vec(W as u32, H as u32, PixelFormat::Rgb8, data).unwrap()
     }
+}
+
+/// One step of the painted frames' generator (Knuth's 64-bit LCG): advances
+/// `state` and returns it.
+fn lcg(state: &mut u64) -> u64 {
+    *state = state
+        .wrapping_mul(6_364_136_223_846_793_005)
+        .wrapping_add(1_442_695_040_888_963_407);
+    *state
 }
 
 /// The three painted planes (red, green, blue) as one RGB8 frame, with the

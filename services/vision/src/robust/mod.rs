@@ -934,16 +934,7 @@ impl Pass {
         for (b, n) in hist.iter_mut().enumerate() {
             *n = hists.iter().map(|h| h[b]).sum();
         }
-        let total: u32 = hist.iter().sum();
-        let mut acc = 0;
-        let mut median = 0u16;
-        for (b, &n) in hist.iter().enumerate() {
-            acc += n;
-            if 2 * acc >= total {
-                median = ((b as u16) << 2) + 2;
-                break;
-            }
-        }
+        let median = ((median_bin(&hist) as u16) << 2) + 2;
         let floor = params.min_gradient as u16;
         let cut = (median as f32 * params.edge_median_factor) as u16;
         let thresh = cut.max(floor);
@@ -1675,6 +1666,7 @@ impl Pass {
     /// both edges. Either polarity counts.
     fn interior_lines(&self, c: &Candidate) -> u32 {
         let width = pair_width(&c.left, &c.right);
+        let along = mean_angle(c.left.angle, c.right.angle);
         let mut n = 0;
         for p in &self.peaks {
             let l = LineHalf {
@@ -1682,9 +1674,7 @@ impl Pass {
                 rho: p.rho,
             }
             .beside(c.left.angle);
-            if (l.angle - mean_angle(c.left.angle, c.right.angle)).abs() > INNER_ANGLE_DEG
-                || (p.votes as f32) < INNER_VOTES * c.votes as f32
-            {
+            if (l.angle - along).abs() > INNER_ANGLE_DEG || (p.votes as f32) < INNER_VOTES * c.votes as f32 {
                 continue;
             }
             let u = pair_width(&c.left, &l);
@@ -2491,15 +2481,7 @@ fn tile_grid(proj: &Plane, gx: &mut edges::I16Plane, gy: &mut edges::I16Plane) -
             mags[(m >> 2).min(511)] += 1;
         }
     }
-    let total: u32 = mags.iter().sum();
-    let (mut acc, mut median) = (0u32, 0usize);
-    for (b, &n) in mags.iter().enumerate() {
-        acc += n;
-        if 2 * acc >= total {
-            median = (b << 2) + 2;
-            break;
-        }
-    }
+    let median = (median_bin(&mags) << 2) + 2;
     let strong = (2 * median).max(16) as u32;
     let mut hist = [0f32; 180];
     for y in (1..h.saturating_sub(1)).step_by(2) {
@@ -2785,22 +2767,26 @@ fn fit_line(pts: &[(f32, f32)], like: &LineHalf) -> Option<LineHalf> {
 fn plane_noise(p: &Plane) -> f32 {
     let (w, h) = (p.width(), p.height());
     let mut hist = [0u32; 256];
-    let mut n = 0u32;
     for y in (0..h).step_by(4) {
         let row = &p.data()[y * w..(y + 1) * w];
         for x in row.windows(2) {
             hist[(x[0] as i32 - x[1] as i32).unsigned_abs() as usize] += 1;
-            n += 1;
         }
     }
+    1.4826 * median_bin(&hist) as f32 / std::f32::consts::SQRT_2
+}
+
+/// The median bin of a histogram: the first bin at which the running count
+/// reaches half the total (0 for an empty histogram).
+fn median_bin(hist: &[u32]) -> usize {
+    let total: u32 = hist.iter().sum();
     let mut acc = 0;
-    for (b, &c) in hist.iter().enumerate() {
-        acc += c;
-        if 2 * acc >= n {
-            return 1.4826 * b as f32 / std::f32::consts::SQRT_2;
-        }
-    }
-    0.0
+    hist.iter()
+        .position(|&n| {
+            acc += n;
+            2 * acc >= total
+        })
+        .unwrap_or(0)
 }
 
 #[cfg(test)]
