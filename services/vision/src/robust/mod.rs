@@ -38,7 +38,10 @@
 //!    A band that contains a narrower candidate sharing one of its edges,
 //!    with the strip between at a level between that candidate's interior
 //!    and the bed, is a pipe with its cast shadow and gives way to the
-//!    narrower band ([`Candidate::stair`]).
+//!    narrower band ([`Candidate::stair`]), unless the strip has the
+//!    narrower band's own colour: then the narrower band is part of the
+//!    pipe (a lit cylinder's shaded half, one side of its highlight) and
+//!    gives way to it ([`Candidate::part`]).
 //!    The edges may spread more when the pair narrows towards the top of the
 //!    frame, as perspective makes a pipe on the floor
 //!    ([`RobustParams::max_perspective_ratio`]).
@@ -204,6 +207,25 @@ pub struct RobustParams {
     pub stair: (f32, f32),
     /// Factor on the score and confidence of such a band.
     pub stair_penalty: f32,
+    /// A band nested in a reportable wider candidate of the same sense,
+    /// sharing one of its edges, where the strip between them has the
+    /// nested band's own colour ([`Candidate::part`]: its chromaticity in
+    /// this range of the way from the bed's, 0, to the nested band's, 1), is
+    /// part of that wider band: a lit cylinder's shaded half, or one side of
+    /// its highlight (far beyond 1 the strip is of another, more saturated
+    /// colour: a painted lane beside a pipe). Its score and confidence are
+    /// multiplied by `part_penalty` (not when it is the band inside the
+    /// search hint's window), and the wider band is not taken for a pipe
+    /// with its shadow ([`RobustParams::stair`]): a cast shadow is the bed's
+    /// colour, darker.
+    pub part_hue: (f32, f32),
+    /// Least difference between the nested band's chromaticity and the
+    /// bed's (Euclidean, over the three channels' shares of their sum) for
+    /// the colours to tell (a gray frame never does).
+    pub part_min_hue_gap: f32,
+    /// Factor on the score and confidence of a band that is part of a
+    /// wider one.
+    pub part_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Weight of the other pass's view when the two passes' winners are
@@ -282,6 +304,9 @@ impl Default for RobustParams {
             lane_period_both: true,
             stair: (0.15, 0.65),
             stair_penalty: 0.3,
+            part_hue: (0.7, 1.5),
+            part_min_hue_gap: 0.005,
+            part_penalty: 0.5,
             min_confidence: 0.45,
             cross_support: 1.0,
             prefer_outer: true,
@@ -335,11 +360,19 @@ pub struct Candidate {
     /// Where the strip between this band's edge and the inner edge of a
     /// nested candidate sharing its other edge lies between that
     /// candidate's interior (1) and the bed beyond (0), see
-    /// the private `Pass::strip_level`; 0 without such a candidate or outside
+    /// the private `Pass::strip`; 0 without such a candidate or outside
     /// [`RobustParams::stair`]. Between the two
     /// (a staircase: a pipe and its cast shadow taken as one band) the band
-    /// is scored down in favour of the nested one.
+    /// is scored down in favour of the nested one, unless the strip has the
+    /// nested band's colour ([`Candidate::part`]).
     pub stair: f32,
+    /// Where the colour of the strip between this band's edge and the edge
+    /// of a wider candidate that shares its other edge lies between the
+    /// bed's beyond (0) and this band's interior (1), in chromaticity (see
+    /// the private `Pass::strip`); the largest over such wider candidates
+    /// within [`RobustParams::part_hue`], 0 when there is none. Such a band
+    /// is part of the wider one and is scored down.
+    pub part: f32,
     /// How regularly the band's interior repeats along its axis at a tile's
     /// pitch, in the frame's own grey levels (the rule is documented on the
     /// private `Pass::interior_period`): near 1 for a painted lane stripe
@@ -1066,11 +1099,17 @@ impl Pass {
                 }
             }
         }
-        // A pipe and its cast shadow side by side, darker (or brighter)
-        // than the bed in steps: the band of both contains the pipe's band,
-        // which shares one edge with it, the strip between is at a level
-        // between the pipe's and the bed's, and the edge between them is
-        // about as strong as the outer one (`STAIR_MIN_VOTES`).
+        // Bands inside bands, sharing one edge: the strip between the inner
+        // band's other edge and the outer band's tells what they are.
+        // - The strip has the inner band's colour: both are one pipe, the
+        //   inner band a part of it (a lit cylinder's shaded half, one side
+        //   of its highlight), and gives way (`part_hue`).
+        // - Otherwise, a pipe and its cast shadow side by side, darker (or
+        //   brighter) than the bed in steps: the strip is at a level between
+        //   the pipe's and the bed's, and the edge between them is about as
+        //   strong as the outer one (`STAIR_MIN_VOTES`). The outer band gives
+        //   way (`stair`).
+        let sums = raw.blocks.sums();
         for i in 0..n {
             let a = self.candidates[i];
             if a.score <= 0.0 {
@@ -1079,12 +1118,13 @@ impl Pass {
             let wa = pair_width(&a.left, &a.right);
             let same = |x: &LineHalf, y: &LineHalf| (x.angle - y.angle).abs() <= 1.0 && (x.rho - y.rho).abs() <= 1.5;
             let mut stair = 0f32;
-            for b in &self.candidates[..n] {
+            for j in 0..n {
+                let b = self.candidates[j];
                 if b.score <= 0.0 || b.sign != a.sign {
                     continue;
                 }
                 let wb = pair_width(&b.left, &b.right);
-                if wb > (1.0 - STAIR_MIN_STRIP) * wa || wb < STAIR_MIN_INNER * wa {
+                if wb > (1.0 - STAIR_MIN_STRIP) * wa || wb < PART_MIN_INNER * wa {
                     continue;
                 }
                 let right_strip = if same(&a.left, &b.left) {
@@ -1094,6 +1134,23 @@ impl Pass {
                 } else {
                     continue;
                 };
+                // Only a reportable band takes over from its part, and never
+                // from the band the tracker follows. (The colours are read
+                // only then.)
+                let mut strip = None;
+                if a.confidence >= params.min_confidence && !b.in_hint {
+                    let measured = self.strip(sums, &a, &b, right_strip, Some(params.part_min_hue_gap));
+                    let own_colour = |t: &f32| (params.part_hue.0..=params.part_hue.1).contains(t);
+                    if let Some(hue) = measured.hue.filter(own_colour) {
+                        let part = &mut self.candidates[j].part;
+                        *part = part.max(hue);
+                        continue;
+                    }
+                    strip = Some(measured);
+                }
+                if wb < STAIR_MIN_INNER * wa {
+                    continue;
+                }
                 // The pipe's own edge (an occluding contour) is sharper than
                 // the shadow's far edge (a penumbra): about as many votes or
                 // more. Shading across a lit pipe makes inner lines far
@@ -1108,7 +1165,8 @@ impl Pass {
                 {
                     continue;
                 }
-                if let Some(f) = self.strip_level(&a, b, right_strip) {
+                let strip = strip.unwrap_or_else(|| self.strip(sums, &a, &b, right_strip, None));
+                if let Some(f) = strip.level {
                     if (params.stair.0..=params.stair.1).contains(&f) {
                         stair = stair.max(f);
                     }
@@ -1120,6 +1178,10 @@ impl Pass {
                 c.score *= params.stair_penalty;
                 c.confidence *= params.stair_penalty;
             }
+        }
+        for c in self.candidates[..n].iter_mut().filter(|c| c.part > 0.0) {
+            c.score *= params.part_penalty;
+            c.confidence *= params.part_penalty;
         }
         // The floor's texture running on through a band (grout across a
         // lane stripe, ripples through a shadow) makes it part of the
@@ -1786,18 +1848,35 @@ impl Pass {
         beside.max(0.0) / own
     }
 
-    /// The level of the strip between `inner`'s edge and `outer`'s edge on
-    /// one side (the right one when `right_strip`), where the two share
-    /// their other edge: (S − E) / (I − E), with I the mean of `inner`'s
-    /// interior (20–80 % of its width), S the strip's (25–75 % of it) and E
-    /// the bed's beyond `outer`'s edge (3 px to 3 px + the strip's width),
-    /// each the mean over stations every [`THROUGH_STEP`] px along the axis
-    /// of the smoothed plane where all samples fall inside the frame; `None`
-    /// with fewer than 8 such stations or when I and E differ by under 2
-    /// grey levels in the pair's sense.
-    fn strip_level(&self, outer: &Candidate, inner: &Candidate, right_strip: bool) -> Option<f32> {
+    /// What the strip between `inner`'s edge and `outer`'s edge on one side
+    /// (the right one when `right_strip`) looks like, where the two share
+    /// their other edge. Three means over stations every [`THROUGH_STEP`]
+    /// px along the axis where all samples fall inside the frame: I of
+    /// `inner`'s interior (20–80 % of its width), S of the strip (25–75 %
+    /// of it) and E of the bed beyond `outer`'s edge (3 px to 3 px + the
+    /// strip's width), each taken in the smoothed plane and, with
+    /// `min_hue_gap`, in the frame's colour (the 2×2 blocks behind its
+    /// pixels, `sums`).
+    ///
+    /// - `level`: (S − E) / (I − E) in the smoothed plane; `None` when I and
+    ///   E differ by under 2 grey levels in the pair's sense.
+    /// - `hue`: the same in chromaticity (each channel's share of the
+    ///   three's sum, a point in 3-D): S − E projected on I − E, over
+    ///   |I − E|²; `None` without `min_hue_gap` or when |I − E| is under
+    ///   it.
+    ///
+    /// Both `None` with fewer than 8 such stations.
+    fn strip(
+        &self,
+        sums: &project::BlockSums,
+        outer: &Candidate,
+        inner: &Candidate,
+        right_strip: bool,
+        min_hue_gap: Option<f32>,
+    ) -> Strip {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
+        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         // The outer band's stations, crossed with the inner band's edges.
         let stations = Stations {
             left: (inner.left.normal(), inner.left.rho),
@@ -1811,7 +1890,29 @@ impl Pass {
         } else {
             (outer.left.normal(), outer.left.rho)
         };
-        let (mut si, mut ss, mut se) = (0f32, 0f32, 0f32);
+        // The plane's mean and the blocks' colour means summed at `k`
+        // points from `a` to `b` px across the station through `p` (the
+        // points and the mean as `mean_across` takes them; the blocks are
+        // the plane's pixels).
+        let colours = min_hue_gap.and(sums.rgb_planes());
+        let (data, pw, ph) = (img.data(), w as f32, h as f32);
+        let sample = |p: (f32, f32), a: f32, b: f32, k: usize| -> Option<(f32, [f32; 3])> {
+            let (mut sum, mut colour) = (0f32, [0f32; 3]);
+            for i in 0..k {
+                let u = a + (b - a) * i as f32 / (k - 1) as f32;
+                let (xi, yi) = ((p.0 + u * m.0 + cx).round(), (p.1 + u * m.1 + cy).round());
+                if !(xi >= 0.0 && yi >= 0.0 && xi < pw && yi < ph) {
+                    return None;
+                }
+                let idx = yi as usize * w + xi as usize;
+                sum += data[idx] as f32;
+                for (s, plane) in colour.iter_mut().zip(colours.iter().flatten()) {
+                    *s += plane[idx] as f32 * 0.25;
+                }
+            }
+            Some((sum / k as f32, colour))
+        };
+        let (mut level, mut colour) = ([0f32; 3], [[0f32; 3]; 3]);
         let mut n = 0usize;
         let mut t = -reach;
         while t <= reach {
@@ -1825,25 +1926,40 @@ impl Pass {
             if ir - il <= 2.0 || strip <= 1.0 {
                 continue;
             }
-            let mean = |a: f32, b: f32, k: usize| mean_across(img, (px, py), m, a, b, k);
+            let p = (px, py);
             let (Some(i), Some(s), Some(e)) = (
-                mean(il + 0.2 * (ir - il), il + 0.8 * (ir - il), 5),
-                mean(from + dir * 0.25 * strip, from + dir * 0.75 * strip, 3),
-                mean(to + dir * 3.0, to + dir * (3.0 + strip), 3),
+                sample(p, il + 0.2 * (ir - il), il + 0.8 * (ir - il), 5),
+                sample(p, from + dir * 0.25 * strip, from + dir * 0.75 * strip, 3),
+                sample(p, to + dir * 3.0, to + dir * (3.0 + strip), 3),
             ) else {
                 continue;
             };
-            si += i;
-            ss += s;
-            se += e;
+            for (k, (v, c)) in [i, s, e].into_iter().enumerate() {
+                level[k] += v;
+                for (a, x) in colour[k].iter_mut().zip(c) {
+                    *a += x;
+                }
+            }
             n += 1;
         }
         if n < 8 {
-            return None;
+            return Strip::default();
         }
-        let (i, s, e) = (si / n as f32, ss / n as f32, se / n as f32);
+        let [i, s, e] = level.map(|v| v / n as f32);
         let span = outer.sign * (i - e);
-        (span >= 2.0).then(|| outer.sign * (s - e) / span)
+        let chroma = |c: [f32; 3]| {
+            let sum = (c[0] + c[1] + c[2]).max(1e-3);
+            c.map(|x| x / sum)
+        };
+        let [ci, cs, ce] = colour.map(chroma);
+        let d = [ci[0] - ce[0], ci[1] - ce[1], ci[2] - ce[2]];
+        let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        Strip {
+            level: (span >= 2.0).then(|| outer.sign * (s - e) / span),
+            hue: min_hue_gap
+                .filter(|&gap| dd.sqrt() >= gap)
+                .map(|_| ((cs[0] - ce[0]) * d[0] + (cs[1] - ce[1]) * d[1] + (cs[2] - ce[2]) * d[2]) / dd),
+        }
     }
 
     /// The votes a bent band's two edges would have in a curved
@@ -2404,6 +2520,20 @@ const STAIR_MIN_INNER: f32 = 0.4;
 /// The nested band's inner edge needs this fraction of the votes of the
 /// outer band's edge it stands in for.
 const STAIR_MIN_VOTES: f32 = 0.8;
+/// A band is judged as part of a wider one ([`RobustParams::part_hue`]) when
+/// it is at least this fraction of the wider band's width (and narrower by
+/// at least `STAIR_MIN_STRIP` of it).
+const PART_MIN_INNER: f32 = 0.2;
+
+/// The strip between two nested bands sharing one edge, as
+/// `Pass::strip` measures it.
+#[derive(Clone, Copy, Debug, Default)]
+struct Strip {
+    /// Its level between the bed's (0) and the inner band's (1).
+    level: Option<f32>,
+    /// Its chromaticity between the bed's (0) and the inner band's (1).
+    hue: Option<f32>,
+}
 /// A walk's centre needs this fraction of the verified stretch's contrast.
 const WALK_CONTRAST: f32 = 0.5;
 /// A walk started inside a verified stretch that crosses the middle row

@@ -277,6 +277,16 @@ impl BlockSums {
         }
     }
 
+    /// The blocks' sums of R, G and B (a gray frame's one plane three
+    /// times), each row-major with [`size`](Self::size)`.0` blocks per row;
+    /// `None` before the first [`compute`](Self::compute).
+    pub fn rgb_planes(&self) -> Option<[&[u16]; 3]> {
+        match self.format? {
+            PixelFormat::Gray8 => Some([&self.sums[0][..]; 3]),
+            format => Some(channel_order(format).map(|c| &self.sums[c][..])),
+        }
+    }
+
     /// Half-resolution size (blocks across, blocks down).
     pub fn size(&self) -> (usize, usize) {
         (self.w_half, self.h_half)
@@ -321,6 +331,11 @@ pub struct BlockSampler<'a> {
 }
 
 impl<'a> BlockSampler<'a> {
+    /// The block sums this sampler reads.
+    pub fn sums(&self) -> &'a BlockSums {
+        self.sums
+    }
+
     /// The sampler of the frame behind `sums`, projected with `p`.
     pub fn new(sums: &'a BlockSums, p: &Projection) -> Self {
         BlockSampler {
@@ -566,6 +581,19 @@ mod tests {
                 }
                 let got = s.at(xh, yh).unwrap();
                 assert!((got - want).abs() < 1e-4, "{format:?} ({xh}, {yh}): {got} vs {want}");
+                // The block's mean colour in R, G, B order whatever the
+                // byte order (a gray frame's one channel three times).
+                let mut mean = [0f32; 3];
+                for (x, y) in [(2 * xh, 0), (2 * xh + 1, 0), (2 * xh, 1), (2 * xh + 1, 1)] {
+                    let c = colour(x, y);
+                    let c = if format == PixelFormat::Gray8 { [c[0]; 3] } else { c };
+                    for (m, v) in mean.iter_mut().zip(c) {
+                        *m += v as f32 / 4.0;
+                    }
+                }
+                let planes = s.sums().rgb_planes().unwrap();
+                let got = planes.map(|p| p[yh * sums.size().0 + xh] as f32 / 4.0);
+                assert_eq!(got, mean, "{format:?} ({xh}, {yh})");
             }
             // The odd last column and row have no full block.
             assert_eq!(s.at(2, 0), None, "{format:?}");
