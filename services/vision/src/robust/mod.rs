@@ -1876,7 +1876,6 @@ impl Pass {
     ) -> Strip {
         let img = &self.smooth;
         let (w, h) = (img.width(), img.height());
-        let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
         // The outer band's stations, crossed with the inner band's edges.
         let stations = Stations {
             left: (inner.left.normal(), inner.left.rho),
@@ -1890,21 +1889,15 @@ impl Pass {
         } else {
             (outer.left.normal(), outer.left.rho)
         };
-        // The plane's mean and the blocks' colour means summed at `k`
-        // points from `a` to `b` px across the station through `p` (the
-        // points and the mean as `mean_across` takes them; the blocks are
-        // the plane's pixels).
+        // The plane's mean (`mean_across`) and the blocks' colour means
+        // summed at the same `k` points from `a` to `b` px across the
+        // station through `p` (the blocks are the plane's pixels).
         let colours = min_hue_gap.and(sums.rgb_planes());
-        let (data, pw, ph) = (img.data(), w as f32, h as f32);
+        let data = img.data();
         let sample = |p: (f32, f32), a: f32, b: f32, k: usize| -> Option<(f32, [f32; 3])> {
             let (mut sum, mut colour) = (0f32, [0f32; 3]);
-            for i in 0..k {
-                let u = a + (b - a) * i as f32 / (k - 1) as f32;
-                let (xi, yi) = ((p.0 + u * m.0 + cx).round(), (p.1 + u * m.1 + cy).round());
-                if !(xi >= 0.0 && yi >= 0.0 && xi < pw && yi < ph) {
-                    return None;
-                }
-                let idx = yi as usize * w + xi as usize;
+            for idx in points_across((w, h), p, m, a, b, k) {
+                let idx = idx?;
                 sum += data[idx] as f32;
                 for (s, plane) in colour.iter_mut().zip(colours.iter().flatten()) {
                     *s += plane[idx] as f32 * 0.25;
@@ -2734,13 +2727,31 @@ fn crossing(n: (f32, f32), rho: f32, p: (f32, f32), m: (f32, f32)) -> f32 {
 /// along the cross line `p + u·m` (centred coordinates, nearest pixel);
 /// `None` when one of them falls outside the plane.
 fn mean_across(img: &Plane, p: (f32, f32), m: (f32, f32), from: f32, to: f32, k: usize) -> Option<f32> {
-    let (cx, cy) = ((img.width() as f32 - 1.0) / 2.0, (img.height() as f32 - 1.0) / 2.0);
     let mut sum = 0.0;
-    for i in 0..k {
-        let u = from + (to - from) * i as f32 / (k - 1) as f32;
-        sum += sample_centred(img, cx, cy, p.0 + u * m.0, p.1 + u * m.1)?;
+    for i in points_across((img.width(), img.height()), p, m, from, to, k) {
+        sum += img.data()[i?] as f32;
     }
     Some(sum / k as f32)
+}
+
+/// The row-major indices in a `w`×`h` plane of the `k` ≥ 2 points of
+/// [`mean_across`]: evenly spaced from `from` to `to` px along the cross
+/// line `p + u·m` (centred coordinates, nearest pixel, as
+/// [`sample_centred`]); `None` for a point outside the plane.
+fn points_across(
+    (w, h): (usize, usize),
+    p: (f32, f32),
+    m: (f32, f32),
+    from: f32,
+    to: f32,
+    k: usize,
+) -> impl Iterator<Item = Option<usize>> {
+    let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
+    (0..k).map(move |i| {
+        let u = from + (to - from) * i as f32 / (k - 1) as f32;
+        let (xi, yi) = ((p.0 + u * m.0 + cx).round(), (p.1 + u * m.1 + cy).round());
+        (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| yi as usize * w + xi as usize)
+    })
 }
 
 /// The order in which candidates are verified: those in the search hint's
