@@ -6,7 +6,8 @@
 //! thin highlight along it, a pipe with a broad highlight along its middle, a
 //! band spanning several ripple crests or a shaded pipe, a pipe that ends in
 //! view from the near field or from the far field,
-//! a pipe and a rope, a pipe with its cast shadow, a pipe narrowing
+//! a pipe and a rope, a pipe with its cast shadow or with a lit side of
+//! its own colour, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, a
 //! bending pipe measured by its tangent at the middle row, and a faint
 //! pipe and a rope with soft edges under strong noise.
@@ -92,9 +93,10 @@ impl Canvas {
     }
 
     /// Adds seeded Gaussian noise of standard deviation `sigma` grey levels
-    /// to every pixel (Box–Muller on [`lcg`], seeded other than `frame`'s).
-    fn noise(&mut self, sigma: f32) {
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
+    /// to every pixel (Box–Muller on [`lcg`] from `seed`; pick seeds other
+    /// than `frame`'s).
+    fn noise(&mut self, sigma: f32, seed: u64) {
+        let mut state = seed;
         let mut uniform = move || ((lcg(&mut state) >> 11) as f32 + 0.5) / (1u64 << 53) as f32;
         for v in &mut self.v {
             let g = (-2.0 * uniform().ln()).sqrt() * (std::f32::consts::TAU * uniform()).cos();
@@ -656,7 +658,7 @@ fn a_faint_pipe_in_strong_noise_is_found_once_its_noisy_projection_is_smoothed_h
             100.0 + step * (x / ramp).min((total - x) / ramp).clamp(0.0, 1.0)
         };
         c.band(angle, offset, total, -1e4, 1e4, soft, |_, _| false);
-        c.noise(20.0);
+        c.noise(20.0, 0x2545_F491_4F6C_DD1D);
         c.frame()
     };
     let detect = |frame: &FrameBuf, params: RobustParams| RobustDetector::new(params).detect(&frame.view(), None);
@@ -681,4 +683,87 @@ fn a_faint_pipe_in_strong_noise_is_found_once_its_noisy_projection_is_smoothed_h
     };
     let d = detect(&rope, unguarded);
     assert!(near(&d) && d.width_px < 24.0, "rope, without min_width_sigmas: {d:?}");
+}
+
+#[test]
+fn a_band_of_the_pipes_own_colour_beside_its_dark_half_makes_the_half_a_part_of_the_pipe() {
+    // A greenish pipe on mottled sand, darker than the sand: a dark half
+    // 50 px wide (shaded as a cylinder) and, along its right side, a strip
+    // 25 px wide at a level between the half's and the sand's. Painted
+    // twice, the strip's colour the only difference:
+    // - the sand's, darkened (a cast shadow): the pipe is the dark half;
+    // - the pipe's own (the pipe's lit side): the pipe is both, 75 px.
+    // In the brightness pass both look alike: the strip's level between the
+    // half's and the sand's makes the 75 px band a pipe with its shadow
+    // (`stair`); only the strip's colour tells them apart (`part_hue`).
+    // Each channel has its own noise (σ 12 levels), as a sensor's colour
+    // noise in dim water: it leaves the hue pass too noisy to find the
+    // whole pipe on its own (without colour noise it does, and the scene
+    // would not test the rule).
+    let (angle, half, strip) = (10.0f32, 50.0f32, 25.0f32);
+    let (sand, pipe) = ([1.0f32, 0.9, 0.7], [0.75f32, 1.0, 0.85]);
+    let scene = |strip_colour: [f32; 3]| {
+        let planes: Vec<Canvas> = (0..3)
+            .map(|k| {
+                let mut c = Canvas::floor(170.0 * sand[k]);
+                c.mottle(50.0 * sand[k]);
+                let level = 130.0 * strip_colour[k];
+                c.band(angle, (half + strip) / 2.0, strip, -1e4, 1e4, |_| level, |_, _| false);
+                let shade = cylinder(60.0, 20.0);
+                c.band(angle, 0.0, half, -1e4, 1e4, |u| pipe[k] * shade(u), |_, _| false);
+                c.noise(12.0, 0x5851_F42D_4C95_7F2D + k as u64);
+                c
+            })
+            .collect();
+        rgb_frame([&planes[0], &planes[1], &planes[2]])
+    };
+    let detect = |frame: &FrameBuf, params: RobustParams| {
+        let mut det = RobustDetector::new(params);
+        let d = det.detect(&frame.view(), None);
+        (d, det)
+    };
+    let off = RobustParams {
+        part_hue: (f32::INFINITY, f32::INFINITY),
+        ..Default::default()
+    };
+    // The band of both: centred 12.5 px right of the dark half's axis.
+    let both_offset = strip / 2.0 / angle.to_radians().cos();
+    let reports = |d: &pipetrack_common::Detection, width: f32, offset: f32| {
+        d.found
+            && (d.width_px - width).abs() <= 6.0
+            && (d.offset_px - offset).abs() <= 4.0
+            && (d.angle_deg - angle).abs() <= 1.0
+    };
+
+    // The best candidate of either pass within 6 px of a width and an offset.
+    let band_at = |det: &RobustDetector, width: f32, offset: f32| {
+        (0..det.passes())
+            .flat_map(|k| det.candidates(k).iter().copied())
+            .filter(|c| {
+                c.measure(W, H).is_some_and(|m| {
+                    (m.width_px - width as f64).abs() <= 6.0 && (m.offset_px - offset as f64).abs() <= 6.0
+                })
+            })
+            .max_by(|a, b| a.score.total_cmp(&b.score))
+    };
+
+    let shadow = scene(sand);
+    let (d, det) = detect(&shadow, RobustParams::default());
+    assert!(reports(&d, half, 0.0), "pipe with its shadow: {d:?}");
+    let both = band_at(&det, half + strip, both_offset).expect("the band of both is a candidate");
+    assert!(both.stair > 0.15 && both.stair < 0.65, "{both:?}");
+    let (d_off, _) = detect(&shadow, off.clone());
+    assert!(reports(&d_off, half, 0.0), "pipe with its shadow, rule off: {d_off:?}");
+
+    let lit = scene(pipe);
+    let (d, det) = detect(&lit, RobustParams::default());
+    assert!(reports(&d, half + strip, both_offset), "pipe with its lit side: {d:?}");
+    let dark = band_at(&det, half, 0.0).expect("the dark half is a candidate");
+    assert!(dark.part >= 0.7 && dark.part <= 1.5, "{dark:?}");
+    // Without the rule the dark half is reported (the scene tests the rule).
+    let (d_off, _) = detect(&lit, off);
+    assert!(
+        reports(&d_off, half, 0.0),
+        "pipe with its lit side, rule off: {d_off:?}"
+    );
 }
