@@ -5,7 +5,8 @@
 //!   of dead nodes (a stage killed with `kill -9` leaves its ports behind).
 //! - [`Outlet`] / [`Inlet`]: one fixed-size struct per sample, the publisher
 //!   with a notifier, the subscriber with a listener (attach
-//!   [`Inlet::listener`] to a `WaitSet`).
+//!   [`Subscribed::listener`] to a `WaitSet`); both subscribers are one
+//!   [`Subscribed`] type.
 //! - [`FrameOutlet`] / [`FrameInlet`]: frames as `[u8]` samples with a
 //!   [`FrameHeader`]; the writer fills the loaned shared memory directly and
 //!   the reader borrows it: no copy on either side.
@@ -22,6 +23,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
+use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
@@ -144,17 +146,12 @@ pub fn open_fixed<T: ZeroCopySend + Copy + fmt::Debug + 'static>(
     name: &str,
     spec: &TopicSpec,
 ) -> Result<PubSubFactory<Ipc, T, ()>, IpcError> {
-    node.service_builder(&service_name(name)?)
-        .publish_subscribe::<T>()
-        .max_publishers(spec.max_publishers)
-        .max_subscribers(spec.max_subscribers)
-        .max_nodes(spec.max_nodes)
-        .subscriber_max_buffer_size(spec.queue)
-        .subscriber_max_borrowed_samples(spec.borrowed)
-        .history_size(spec.history)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| IpcError::new(format!("open service {name}"), e))
+    with_bounds(
+        node.service_builder(&service_name(name)?).publish_subscribe::<T>(),
+        spec,
+    )
+    .open_or_create()
+    .map_err(|e| IpcError::new(format!("open service {name}"), e))
 }
 
 /// Opens (or creates) the frame service `name` with the bounds of `spec`
@@ -164,9 +161,23 @@ pub fn open_frames(
     name: &str,
     spec: &TopicSpec,
 ) -> Result<PubSubFactory<Ipc, [u8], FrameHeader>, IpcError> {
-    node.service_builder(&service_name(name)?)
+    let builder = node
+        .service_builder(&service_name(name)?)
         .publish_subscribe::<[u8]>()
-        .user_header::<FrameHeader>()
+        .user_header::<FrameHeader>();
+    with_bounds(builder, spec)
+        .open_or_create()
+        .map_err(|e| IpcError::new(format!("open service {name}"), e))
+}
+
+/// A publish-subscribe service builder with the bounds of `spec` and safe
+/// overflow on: what every process must agree on for the service to open.
+fn with_bounds<P, H>(builder: PubSubBuilder<P, H, Ipc>, spec: &TopicSpec) -> PubSubBuilder<P, H, Ipc>
+where
+    P: fmt::Debug + IceoryxSend + ?Sized,
+    H: fmt::Debug + ZeroCopySend,
+{
+    builder
         .max_publishers(spec.max_publishers)
         .max_subscribers(spec.max_subscribers)
         .max_nodes(spec.max_nodes)
@@ -174,8 +185,22 @@ pub fn open_frames(
         .subscriber_max_borrowed_samples(spec.borrowed)
         .history_size(spec.history)
         .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| IpcError::new(format!("open service {name}"), e))
+}
+
+/// The notifier on the event service beside topic `name`.
+fn notifier_beside(node: &Node<Ipc>, name: &str, spec: &TopicSpec) -> Result<Notifier<Ipc>, IpcError> {
+    open_event(node, name, spec)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create notifier on {name}"), e))
+}
+
+/// The listener on the event service beside topic `name`.
+fn listener_beside(node: &Node<Ipc>, name: &str, spec: &TopicSpec) -> Result<Listener<Ipc>, IpcError> {
+    open_event(node, name, spec)?
+        .listener_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create listener on {name}"), e))
 }
 
 /// Publisher of one fixed-size struct per sample, with its notifier.
@@ -195,10 +220,7 @@ impl<T: ZeroCopySend + Copy + fmt::Debug + 'static> Outlet<T> {
             .max_loaned_samples(spec.publisher_loans)
             .create()
             .map_err(|e| IpcError::new(format!("create publisher on {name}"), e))?;
-        let notifier = open_event(node, name, spec)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| IpcError::new(format!("create notifier on {name}"), e))?;
+        let notifier = notifier_beside(node, name, spec)?;
         Ok(Outlet {
             name: name.to_string(),
             publisher,
@@ -231,31 +253,48 @@ impl<T: ZeroCopySend + Copy + fmt::Debug + 'static> Outlet<T> {
     }
 }
 
-/// Subscriber of one fixed-size struct per sample, with its listener.
-pub struct Inlet<T: ZeroCopySend + Copy + fmt::Debug + 'static> {
+/// A subscriber with the listener beside it: [`Inlet`] for fixed-size
+/// structs, [`FrameInlet`] for frames.
+pub struct Subscribed<P, H>
+where
+    P: fmt::Debug + IceoryxSend + ?Sized + 'static,
+    H: fmt::Debug + ZeroCopySend,
+{
     name: String,
-    subscriber: Subscriber<Ipc, T, ()>,
+    subscriber: Subscriber<Ipc, P, H>,
     listener: Listener<Ipc>,
 }
 
-impl<T: ZeroCopySend + Copy + fmt::Debug + 'static> Inlet<T> {
-    /// A subscriber on service `name` with the bounds of `spec` (queue
-    /// `spec.queue`), and a listener on the event service beside it.
-    pub fn create(node: &Node<Ipc>, name: &str, spec: &TopicSpec) -> Result<Self, IpcError> {
-        let service = open_fixed::<T>(node, name, spec)?;
+/// Subscriber of one fixed-size struct per sample, with its listener.
+pub type Inlet<T> = Subscribed<T, ()>;
+
+/// Subscriber of frames with its listener.
+pub type FrameInlet = Subscribed<[u8], FrameHeader>;
+
+impl<P, H> Subscribed<P, H>
+where
+    P: fmt::Debug + IceoryxSend + ?Sized + 'static,
+    H: fmt::Debug + ZeroCopySend,
+{
+    /// A subscriber on `service` (topic `name`, queue `spec.queue`) and a
+    /// listener on the event service beside it; `what` names the
+    /// subscriber in errors.
+    fn subscribe(
+        node: &Node<Ipc>,
+        service: PubSubFactory<Ipc, P, H>,
+        name: &str,
+        spec: &TopicSpec,
+        what: &str,
+    ) -> Result<Self, IpcError> {
         let subscriber = service
             .subscriber_builder()
             .buffer_size(spec.queue)
             .create()
-            .map_err(|e| IpcError::new(format!("create subscriber on {name}"), e))?;
-        let listener = open_event(node, name, spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| IpcError::new(format!("create listener on {name}"), e))?;
-        Ok(Inlet {
+            .map_err(|e| IpcError::new(format!("create {what} on {name}"), e))?;
+        Ok(Subscribed {
             name: name.to_string(),
             subscriber,
-            listener,
+            listener: listener_beside(node, name, spec)?,
         })
     }
 
@@ -270,9 +309,24 @@ impl<T: ZeroCopySend + Copy + fmt::Debug + 'static> Inlet<T> {
     }
 
     /// Consumes the pending notifications (call when the `WaitSet` reports
-    /// this listener, before [`Inlet::receive`]).
+    /// this listener, before receiving).
     pub fn drain_events(&self) {
         let _ = self.listener.try_wait(|_| {});
+    }
+
+    /// Sleeps until the publisher announces a sample or `timeout` passes
+    /// (for a single-input loop that needs no `WaitSet`), consuming the
+    /// notifications; returns early on a signal.
+    pub fn wait(&self, timeout: Duration) {
+        let _ = self.listener.timed_wait(|_| {}, timeout);
+    }
+}
+
+impl<T: ZeroCopySend + Copy + fmt::Debug + 'static> Inlet<T> {
+    /// A subscriber on service `name` with the bounds of `spec` (queue
+    /// `spec.queue`), and a listener on the event service beside it.
+    pub fn create(node: &Node<Ipc>, name: &str, spec: &TopicSpec) -> Result<Self, IpcError> {
+        Self::subscribe(node, open_fixed::<T>(node, name, spec)?, name, spec, "subscriber")
     }
 
     /// The oldest queued sample's value, `None` when the queue is empty.
@@ -323,10 +377,7 @@ impl FrameOutlet {
             .max_loaned_samples(spec.publisher_loans)
             .create()
             .map_err(|e| IpcError::new(format!("create frame publisher on {name}"), e))?;
-        let notifier = open_event(node, name, spec)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| IpcError::new(format!("create notifier on {name}"), e))?;
+        let notifier = notifier_beside(node, name, spec)?;
         Ok(FrameOutlet {
             name: name.to_string(),
             publisher,
@@ -396,55 +447,12 @@ impl FrameOutlet {
     }
 }
 
-/// Subscriber of frames with its listener.
-pub struct FrameInlet {
-    name: String,
-    subscriber: Subscriber<Ipc, [u8], FrameHeader>,
-    listener: Listener<Ipc>,
-}
-
 impl FrameInlet {
     /// A frame subscriber on service `name` with the bounds of `spec`
     /// (queue 1 for [`FRAMES`](crate::topics::FRAMES): the newest frame replaces an unread one),
     /// and a listener beside it.
     pub fn create(node: &Node<Ipc>, name: &str, spec: &TopicSpec) -> Result<Self, IpcError> {
-        let service = open_frames(node, name, spec)?;
-        let subscriber = service
-            .subscriber_builder()
-            .buffer_size(spec.queue)
-            .create()
-            .map_err(|e| IpcError::new(format!("create frame subscriber on {name}"), e))?;
-        let listener = open_event(node, name, spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| IpcError::new(format!("create listener on {name}"), e))?;
-        Ok(FrameInlet {
-            name: name.to_string(),
-            subscriber,
-            listener,
-        })
-    }
-
-    /// The service name.
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
-    /// The listener, to attach to a `WaitSet`.
-    pub fn listener(&self) -> &Listener<Ipc> {
-        &self.listener
-    }
-
-    /// Consumes the pending notifications.
-    pub fn drain_events(&self) {
-        let _ = self.listener.try_wait(|_| {});
-    }
-
-    /// Sleeps until the publisher announces a frame or `timeout` passes
-    /// (for a single-input loop that needs no `WaitSet`), consuming the
-    /// notifications; returns early on a signal.
-    pub fn wait(&self, timeout: Duration) {
-        let _ = self.listener.timed_wait(|_| {}, timeout);
+        Self::subscribe(node, open_frames(node, name, spec)?, name, spec, "frame subscriber")
     }
 
     /// The queued frame (borrowed from shared memory until dropped), `None`
