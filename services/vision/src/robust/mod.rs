@@ -58,7 +58,9 @@
 //! 7. **Between the passes**: steps 1–6 run on two colour projections, and
 //!    each pass's winner is ranked by its score plus the best score the
 //!    other pass gave a candidate on the same two edges
-//!    ([`RobustParams::cross_support`]); when both are reportable and the
+//!    ([`RobustParams::cross_support`]), and on a tie (both winners the
+//!    same band, each the other pass's best on it) by its own score; when
+//!    both are reportable and the
 //!    first lies inside the second at under half its width, the second
 //!    comes first (a pipe's highlight is a band inside the pipe:
 //!    [`RobustParams::prefer_outer`]). The better is measured; if it
@@ -234,7 +236,10 @@ pub struct RobustParams {
     /// two edges (within [`CROSS_ANGLE_DEG`] and [`CROSS_RHO_PX`]). A band
     /// that both colour projections show is more likely the pipe than one
     /// that only one of them shows (a cylinder's shaded half, a lane beside
-    /// the pipe). 0 compares the winners by their own scores.
+    /// the pipe). 0 compares the winners by their own scores. When both
+    /// winners are one band, each the other pass's best on its edges, the
+    /// sums are equal: the winner its own pass scored higher (the pass that
+    /// sees the band more clearly) comes first.
     pub cross_support: f32,
     /// When both passes' winners are reportable and the first-ranked lies
     /// inside the other (edges within 6° of the other's, both inside it by
@@ -725,8 +730,8 @@ impl RobustDetector {
         // Stage times are summed over the passes (CPU time; with two
         // threads the wall time is shorter). The passes' winners are tried
         // best first, the other pass's view of each counted
-        // (`cross_support`); on a tie the first pass.
-        let mut winners: [Option<(Candidate, (bool, f32))>; 2] = [None, None];
+        // (`cross_support`), then by its own score; on a tie the first pass.
+        let mut winners: [Option<(Candidate, Rank)>; 2] = [None, None];
         for (k, (found, timings)) in results.into_iter().flatten().enumerate() {
             for stage in Stage::ALL {
                 det.timings.add(stage, timings.us[stage as usize]);
@@ -746,7 +751,7 @@ impl RobustDetector {
         };
         // A reportable winner inside the other's reportable winner, under
         // half its width, is a highlight on that pipe (`prefer_outer`).
-        if let [Some((a, (a_ok, _))), Some((b, (b_ok, _)))] = &winners {
+        if let [Some((a, (a_ok, ..))), Some((b, (b_ok, ..)))] = &winners {
             let (first, second) = if order[0] == 0 { (a, b) } else { (b, a) };
             if self.params.prefer_outer && *a_ok && *b_ok && nested_in(first, second) {
                 order.swap(0, 1);
@@ -828,13 +833,20 @@ impl Raw<'_> {
     }
 }
 
+/// A pass winner's [`rank`]: (reportable, score + weighted support, score),
+/// compared in that order.
+type Rank = (bool, f32, f32);
+
 /// How a pass's winner is compared with the other pass's: reportable first,
 /// then by its score plus `cross_support` times the other pass's `support`
-/// for it (see [`Pass::support_for`]).
-fn rank(c: &Candidate, support: f32, params: &RobustParams) -> (bool, f32) {
+/// for it (see [`Pass::support_for`]), then by its own score. (Two winners
+/// on one band, each the other pass's best on its edges, tie on the sum:
+/// s₀ + s₁ either way.)
+fn rank(c: &Candidate, support: f32, params: &RobustParams) -> Rank {
     (
         c.confidence >= params.min_confidence,
         c.score + params.cross_support * support,
+        c.score,
     )
 }
 
@@ -3057,7 +3069,7 @@ mod tests {
     }
 
     #[test]
-    fn rank_puts_reportable_first_then_score_plus_weighted_support() {
+    fn rank_puts_reportable_first_then_score_plus_weighted_support_then_own_score() {
         let p = RobustParams::default();
         let strong_alone = band((0.0, -10.0), (0.0, 10.0), 1.0, 40.0, 0.9);
         let seen_twice = band((0.0, -10.0), (0.0, 10.0), 1.0, 30.0, 0.9);
@@ -3070,6 +3082,13 @@ mod tests {
             ..p.clone()
         };
         assert!(rank(&seen_twice, 15.0, &off) < rank(&strong_alone, 0.0, &off));
+        // One band in both passes: each winner's support is the other's
+        // score, the sums tie, and the one its own pass scored higher wins.
+        let clear = band((0.0, -10.0), (0.0, 10.0), 1.0, 90.0, 0.9);
+        let faint = band((0.0, -10.0), (0.0, 10.0), 1.0, 35.0, 0.9);
+        let (a, b) = (rank(&clear, faint.score, &p), rank(&faint, clear.score, &p));
+        assert_eq!(a.1, b.1);
+        assert!(a > b);
     }
 
     #[test]
