@@ -60,10 +60,10 @@
 //!    other pass gave a candidate on the same two edges
 //!    ([`RobustParams::cross_support`]), and on a tie (both winners the
 //!    same band, each the other pass's best on it) by its own score; when
-//!    both are reportable and the
-//!    first lies inside the second at under half its width, the second
-//!    comes first (a pipe's highlight is a band inside the pipe:
-//!    [`RobustParams::prefer_outer`]). The better is measured; if it
+//!    both are reportable and the first lies inside the second at under
+//!    half its width, the second comes first (a pipe's highlight is a band
+//!    inside the pipe: [`RobustParams::prefer_outer`]). The better is
+//!    measured; if it
 //!    measures narrower than [`RobustParams::min_width`] at the middle row
 //!    (or than its pass's smoothing resolves,
 //!    [`RobustParams::min_width_sigmas`]), the other pass's winner, if
