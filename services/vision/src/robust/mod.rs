@@ -63,9 +63,8 @@
 //!    both are reportable and the first lies inside the second at under
 //!    half its width, the second comes first (a pipe's highlight is a band
 //!    inside the pipe: [`RobustParams::prefer_outer`]). The better is
-//!    measured; if it
-//!    measures narrower than [`RobustParams::min_width`] at the middle row
-//!    (or than its pass's smoothing resolves,
+//!    measured; if it measures narrower than [`RobustParams::min_width`] at
+//!    the middle row (or than its pass's smoothing resolves,
 //!    [`RobustParams::min_width_sigmas`]), the other pass's winner, if
 //!    reportable, is measured instead.
 //!
@@ -2539,6 +2538,7 @@ struct Strip {
     /// Its chromaticity between the bed's (0) and the inner band's (1).
     hue: Option<f32>,
 }
+
 /// A walk's centre needs this fraction of the verified stretch's contrast.
 const WALK_CONTRAST: f32 = 0.5;
 /// A walk started inside a verified stretch that crosses the middle row
@@ -2724,9 +2724,15 @@ fn pair_width(left: &LineHalf, right: &LineHalf) -> f32 {
 /// The value of `img` at the pixel nearest the centred position (x, y),
 /// (`cx`, `cy`) being the plane's centre; `None` outside the plane.
 fn sample_centred(img: &Plane, cx: f32, cy: f32, x: f32, y: f32) -> Option<f32> {
+    index_centred((img.width(), img.height()), cx, cy, x, y).map(|i| img.data()[i] as f32)
+}
+
+/// The row-major index in a `w`×`h` plane of the pixel nearest to centred
+/// coordinates (`x`, `y`) (`cx`, `cy`: the plane's centre), `None` outside
+/// the plane: the rule of [`sample_centred`] and [`points_across`].
+fn index_centred((w, h): (usize, usize), cx: f32, cy: f32, x: f32, y: f32) -> Option<usize> {
     let (xi, yi) = ((x + cx).round(), (y + cy).round());
-    (xi >= 0.0 && yi >= 0.0 && xi < img.width() as f32 && yi < img.height() as f32)
-        .then(|| img.get(xi as usize, yi as usize) as f32)
+    (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| yi as usize * w + xi as usize)
 }
 
 /// Where the cross line `p + u·m` meets the line of unit normal `n` and
@@ -2761,8 +2767,7 @@ fn points_across(
     let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
     (0..k).map(move |i| {
         let u = from + (to - from) * i as f32 / (k - 1) as f32;
-        let (xi, yi) = ((p.0 + u * m.0 + cx).round(), (p.1 + u * m.1 + cy).round());
-        (xi >= 0.0 && yi >= 0.0 && xi < w as f32 && yi < h as f32).then(|| yi as usize * w + xi as usize)
+        index_centred((w, h), cx, cy, p.0 + u * m.0, p.1 + u * m.1)
     })
 }
 
