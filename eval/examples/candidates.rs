@@ -210,8 +210,8 @@ fn main() {
                     (m.angle_deg, m.offset_px, m.width_px)
                 });
                 println!(
-                    "  angle {a:6.1} offset {o:7.1} width {w:6.1} sign {:+} votes {:4} good {:.2} contrast {:5.1} cov {:.2} shading {:.2} grid {} th {:.2} rep {:.2} per {:.2} stair {:.2} part {:.2} in {} ends {:?} rows [{:.0},{:.0}] score {:6.2} conf {:.2}",
-                    c.sign, c.votes, c.good_fraction, c.contrast, c.coverage, c.shading, c.grid_aligned as u8, c.through, c.repeat, c.period, c.stair, c.part, c.inner_lines, c.ends_in_frame.map(|v| v.round()),
+                    "  angle {a:6.1} offset {o:7.1} width {w:6.1} sign {:+} votes {:4} good {:.2} contrast {:5.1} cov {:.2} shading {:.2} grid {} th {:.2} rep {:.2} per {:.2} stair {:.2} part {:.2} lane {} in {} ends {:?} rows [{:.0},{:.0}] score {:6.2} conf {:.2}",
+                    c.sign, c.votes, c.good_fraction, c.contrast, c.coverage, c.shading, c.grid_aligned as u8, c.through, c.repeat, c.period, c.stair, c.part, c.lane_twin as u8, c.inner_lines, c.ends_in_frame.map(|v| v.round()),
                     c.good_rows[0], c.good_rows[1], c.score, c.confidence
                 );
             }

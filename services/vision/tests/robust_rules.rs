@@ -10,7 +10,8 @@
 //! its own colour, a pipe narrowing
 //! towards the top of the frame (perspective) or towards the bottom, a
 //! bending pipe measured by its tangent at the middle row, and a faint
-//! pipe and a rope with soft edges under strong noise.
+//! pipe and a rope with soft edges under strong noise; a pipe between
+//! two lane stripes of one width.
 //!
 //! The frames are drawn here (not by the synthetic generator) so that each
 //! test controls its scene exactly: a flat floor with a little seeded noise,
@@ -765,5 +766,65 @@ fn a_band_of_the_pipes_own_colour_beside_its_dark_half_makes_the_half_a_part_of_
     assert!(
         reports(&d_off, half, 0.0),
         "pipe with its lit side, rule off: {d_off:?}"
+    );
+}
+
+#[test]
+fn two_parallel_bands_of_one_width_are_lane_twins_and_give_way_to_a_lone_pipe() {
+    // Two flat dark lane stripes (80 on a floor of 160), 60 px wide and
+    // 460 px apart, and between them a fainter shaded pipe (120–140) at
+    // another angle.
+    let (lane_angle, lane_width, lanes) = (4.0f32, 60.0f32, [-230.0f32, 230.0]);
+    let (pipe_angle, pipe_width) = (-20.0f32, 50.0f32);
+    let mut c = Canvas::floor(160.0);
+    c.mottle(10.0);
+    for offset in lanes {
+        c.band(lane_angle, offset, lane_width, -1e4, 1e4, |_| 80.0, |_, _| false);
+    }
+    c.band(pipe_angle, 0.0, pipe_width, -1e4, 1e4, cylinder(120.0, 20.0), |_, _| {
+        false
+    });
+    let frame = c.frame();
+    // The detection, the best verified candidate's angle, the best
+    // candidate at the pipe, and whether each lane has a lane twin among
+    // its candidates. (The frame is grey: one pass.)
+    let run = |params: RobustParams| {
+        let mut det = RobustDetector::new(params);
+        let d = det.detect(&frame.view(), None);
+        let first = det.candidates(0)[0]
+            .measure(W, H)
+            .expect("the best candidate crosses the middle row");
+        // Whether some candidate at each lane (within 4 deg and 15 px) is
+        // a lane twin.
+        let twin_at = |offset: f32| {
+            det.candidates(0).iter().any(|c| {
+                c.lane_twin
+                    && c.measure(W, H).is_some_and(|m| {
+                        (m.angle_deg as f32 - lane_angle).abs() <= 4.0 && (m.offset_px as f32 - offset).abs() <= 15.0
+                    })
+            })
+        };
+        let pipe = candidate_at(&det, pipe_angle as f64, 0.0);
+        (d, first.angle_deg as f32, pipe, lanes.map(twin_at))
+    };
+    let (d, first, pipe, lane_twins) = run(RobustParams::default());
+    let pipe = pipe.expect("the pipe is a candidate");
+    assert!(!pipe.lane_twin, "{pipe:?}");
+    assert_eq!(lane_twins, [true, true], "a lane twin at each lane");
+    assert!((first - pipe_angle).abs() <= 3.0, "best candidate at {first} deg");
+    assert!(d.found, "{d:?}");
+    assert!(
+        (d.angle_deg - pipe_angle).abs() <= 3.0 && d.offset_px.abs() <= 8.0,
+        "reported {d:?}"
+    );
+    // Without the rule a lane stripe comes first.
+    let off = RobustParams {
+        lane_twin_penalty: 1.0,
+        ..RobustParams::default()
+    };
+    let (_, first, _, _) = run(off);
+    assert!(
+        (first - lane_angle).abs() <= 3.0,
+        "without the rule, best candidate at {first} deg"
     );
 }

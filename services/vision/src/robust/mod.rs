@@ -41,7 +41,9 @@
 //!    narrower band ([`Candidate::stair`]), unless the strip has the
 //!    narrower band's own colour: then the narrower band is part of the
 //!    pipe (a lit cylinder's shaded half, one side of its highlight) and
-//!    gives way to it ([`Candidate::part`]).
+//!    gives way to it ([`Candidate::part`]). Painted lane stripes come in
+//!    parallel sets of one width: a band with another of the same sense,
+//!    parallel and as wide beside it ranks lower ([`Candidate::lane_twin`]).
 //!    The edges may spread more when the pair narrows towards the top of the
 //!    frame, as perspective makes a pipe on the floor
 //!    ([`RobustParams::max_perspective_ratio`]).
@@ -227,6 +229,12 @@ pub struct RobustParams {
     /// Factor on the score and confidence of a band that is part of a
     /// wider one.
     pub part_penalty: f32,
+    /// Factor on the ranking score (not the confidence) of a band with a
+    /// lane twin ([`Candidate::lane_twin`]): painted lane stripes come in
+    /// parallel sets of one width, a pipe seldom has a twin. 1 turns the
+    /// rule off. (The winner's confidence is scaled down for texture
+    /// separately, by how many parallel bands nearly as good it has.)
+    pub lane_twin_penalty: f32,
     /// Confidence at or above which a pipe is reported.
     pub min_confidence: f32,
     /// Weight of the other pass's view when the two passes' winners are
@@ -311,6 +319,7 @@ impl Default for RobustParams {
             part_hue: (0.7, 1.5),
             part_min_hue_gap: 0.005,
             part_penalty: 0.5,
+            lane_twin_penalty: 0.5,
             min_confidence: 0.45,
             cross_support: 1.0,
             prefer_outer: true,
@@ -377,6 +386,14 @@ pub struct Candidate {
     /// within [`RobustParams::part_hue`], 0 when there is none. Such a band
     /// is part of the wider one and is scored down.
     pub part: f32,
+    /// Whether another verified band of this pass is its lane twin: of the
+    /// same sense, separate from it (not overlapping), both edges within
+    /// [`LANE_TWIN_ANGLE_DEG`] of this band's, its width within
+    /// [`LANE_TWIN_WIDTH`] of this band's, and scoring at least
+    /// [`LANE_TWIN_SCORE`] of this band's score (both as they stood before
+    /// the rule). Such a band's score is scaled by
+    /// [`RobustParams::lane_twin_penalty`].
+    pub lane_twin: bool,
     /// How regularly the band's interior repeats along its axis at a tile's
     /// pitch, in the frame's own grey levels (the rule is documented on the
     /// private `Pass::interior_period`): near 1 for a painted lane stripe
@@ -1193,6 +1210,16 @@ impl Pass {
         for c in self.candidates[..n].iter_mut().filter(|c| c.part > 0.0) {
             c.score *= params.part_penalty;
             c.confidence *= params.part_penalty;
+        }
+        // Painted lane stripes come in sets: another band of the same
+        // sense, parallel and as wide, beside a band makes both lanes more
+        // likely than a pipe.
+        // (All are marked before any is scored down.)
+        for i in 0..n {
+            self.candidates[i].lane_twin = has_lane_twin(&self.candidates[..n], i);
+        }
+        for c in self.candidates[..n].iter_mut().filter(|c| c.lane_twin) {
+            c.score *= params.lane_twin_penalty;
         }
         // The floor's texture running on through a band (grout across a
         // lane stripe, ripples through a shadow) makes it part of the
@@ -2524,6 +2551,13 @@ const STAIR_MIN_INNER: f32 = 0.4;
 /// The nested band's inner edge needs this fraction of the votes of the
 /// outer band's edge it stands in for.
 const STAIR_MIN_VOTES: f32 = 0.8;
+/// A lane twin's edges run within this angle of the band's, degrees
+/// ([`Candidate::lane_twin`]).
+const LANE_TWIN_ANGLE_DEG: f32 = 2.0;
+/// A lane twin's width differs from the band's by at most this fraction of it.
+const LANE_TWIN_WIDTH: f32 = 0.15;
+/// A lane twin scores at least this fraction of the band's score.
+const LANE_TWIN_SCORE: f32 = 0.5;
 /// A band is judged as part of a wider one ([`RobustParams::part_hue`]) when
 /// it is at least this fraction of the wider band's width (and narrower by
 /// at least `STAIR_MIN_STRIP` of it).
@@ -2815,6 +2849,28 @@ fn mean_angle(a: f32, b: f32) -> f32 {
 }
 
 /// Two candidates share an edge or their interiors overlap.
+/// Whether `cands[i]` has a lane twin among `cands` (the rule is on
+/// [`Candidate::lane_twin`]). Widths are compared at the centre
+/// ([`pair_width`]); a candidate with no score has none.
+fn has_lane_twin(cands: &[Candidate], i: usize) -> bool {
+    let a = &cands[i];
+    if a.score <= 0.0 {
+        return false;
+    }
+    let wa = pair_width(&a.left, &a.right).abs();
+    let parallel = |x: &LineHalf, y: &LineHalf| {
+        geometry::angle_diff_deg(x.angle as f64, y.angle as f64).abs() <= LANE_TWIN_ANGLE_DEG as f64
+    };
+    cands.iter().any(|b| {
+        b.score >= LANE_TWIN_SCORE * a.score
+            && b.sign == a.sign
+            && parallel(&a.left, &b.left)
+            && parallel(&a.right, &b.right)
+            && (pair_width(&b.left, &b.right).abs() - wa).abs() <= LANE_TWIN_WIDTH * wa
+            && !overlaps(a, b)
+    })
+}
+
 fn overlaps(a: &Candidate, b: &Candidate) -> bool {
     a.left.near(&b.left, 6.0, 4.0) || a.right.near(&b.right, 6.0, 4.0) || {
         geometry::angle_diff_deg(a.left.angle as f64, b.left.angle as f64).abs() < 10.0
