@@ -1213,8 +1213,7 @@ impl Pass {
         }
         // Painted lane stripes come in sets: another band of the same
         // sense, parallel and as wide, beside a band makes both lanes more
-        // likely than a pipe.
-        // (All are marked before any is scored down.)
+        // likely than a pipe. All are marked before any is scored down.
         for i in 0..n {
             self.candidates[i].lane_twin = has_lane_twin(&self.candidates[..n], i);
         }
@@ -2848,7 +2847,6 @@ fn mean_angle(a: f32, b: f32) -> f32 {
     (a + (a + geometry::angle_diff_deg(b as f64, a as f64) as f32)) / 2.0
 }
 
-/// Two candidates share an edge or their interiors overlap.
 /// Whether `cands[i]` has a lane twin among `cands` (the rule is on
 /// [`Candidate::lane_twin`]). Widths are compared at the centre
 /// ([`pair_width`]); a candidate with no score has none.
@@ -2871,6 +2869,7 @@ fn has_lane_twin(cands: &[Candidate], i: usize) -> bool {
     })
 }
 
+/// Two candidates share an edge or their interiors overlap.
 fn overlaps(a: &Candidate, b: &Candidate) -> bool {
     a.left.near(&b.left, 6.0, 4.0) || a.right.near(&b.right, 6.0, 4.0) || {
         geometry::angle_diff_deg(a.left.angle as f64, b.left.angle as f64).abs() < 10.0
