@@ -140,18 +140,23 @@ fn cylinder(base: f32, amp: f32) -> impl Fn(f32) -> f32 {
     move |u| base + amp * (1.0 - (2.0 * u - 0.8).powi(2)).max(0.0)
 }
 
-/// The verified candidate (of either pass) nearest to the band at
-/// (`angle`, `offset`), if any lies within 4° and 15 px.
-fn candidate_at(det: &RobustDetector, angle: f64, offset: f64) -> Option<Candidate> {
+/// The verified candidates (of either pass) at the band at (`angle`,
+/// `offset`): measured within 4° and 15 px of it.
+fn candidates_near(det: &RobustDetector, angle: f64, offset: f64) -> impl Iterator<Item = Candidate> + '_ {
     (0..det.passes())
         .flat_map(|k| det.candidates(k).iter().copied())
-        .filter_map(|c| c.measure(W, H).map(|m| (c, m)))
-        .filter(|(_, m)| {
-            pipetrack_common::geometry::angle_diff_deg(m.angle_deg, angle).abs() <= 4.0
-                && (m.offset_px - offset).abs() <= 15.0
+        .filter(move |c| {
+            c.measure(W, H).is_some_and(|m| {
+                pipetrack_common::geometry::angle_diff_deg(m.angle_deg, angle).abs() <= 4.0
+                    && (m.offset_px - offset).abs() <= 15.0
+            })
         })
-        .max_by(|a, b| a.0.score.total_cmp(&b.0.score))
-        .map(|(c, _)| c)
+}
+
+/// The best-scoring of [`candidates_near`] the band at (`angle`,
+/// `offset`), if any.
+fn candidate_at(det: &RobustDetector, angle: f64, offset: f64) -> Option<Candidate> {
+    candidates_near(det, angle, offset).max_by(|a, b| a.score.total_cmp(&b.score))
 }
 
 #[test]
@@ -794,16 +799,7 @@ fn two_parallel_bands_of_one_width_are_lane_twins_and_give_way_to_a_lone_pipe() 
         let first = det.candidates(0)[0]
             .measure(W, H)
             .expect("the best candidate crosses the middle row");
-        // Whether some candidate at each lane (within 4 deg and 15 px) is
-        // a lane twin.
-        let twin_at = |offset: f32| {
-            det.candidates(0).iter().any(|c| {
-                c.lane_twin
-                    && c.measure(W, H).is_some_and(|m| {
-                        (m.angle_deg as f32 - lane_angle).abs() <= 4.0 && (m.offset_px as f32 - offset).abs() <= 15.0
-                    })
-            })
-        };
+        let twin_at = |offset: f32| candidates_near(&det, lane_angle as f64, offset as f64).any(|c| c.lane_twin);
         let pipe = candidate_at(&det, pipe_angle as f64, 0.0);
         (d, first.angle_deg as f32, pipe, lanes.map(twin_at))
     };
