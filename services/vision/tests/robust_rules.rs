@@ -824,3 +824,67 @@ fn two_parallel_bands_of_one_width_are_lane_twins_and_give_way_to_a_lone_pipe() 
         "without the rule, best candidate at {first} deg"
     );
 }
+
+#[test]
+fn a_bending_dark_pipe_loses_the_soft_shadow_beside_it_at_its_own_sharp_rim() {
+    // A dark pipe (50 px) that bends gently, on a mottled floor (level
+    // 150 ± 30), with its cast shadow along its left side: a 20 px strip at
+    // level 105 whose outer edge is a soft penumbra (a 10 px ramp into the
+    // floor), while the pipe's rim (level 45–60) is sharp. The pipe alone is
+    // no candidate here (no narrower band shares the pair's right edge), so
+    // the `stair` rule has nothing to prefer; the measured band is trimmed
+    // to the rim at the middle row instead.
+    let (angle, offset, width, shadow, k) = (-15.0f32, 20.0f32, 50.0f32, 20.0f32, 0.0008f32);
+    let mut c = Canvas::floor(150.0);
+    c.mottle(30.0);
+    for y in 0..H {
+        for x in 0..W {
+            let (across, along) = axis_coords(x, y, angle, offset);
+            // Across from the bent axis (offset k·along²/2): the pipe from
+            // −width/2 to width/2, the shadow's flat part `shadow` px beyond
+            // its left rim, then the penumbra.
+            let a = across - 0.5 * k * along * along;
+            let v = &mut c.v[y * W + x];
+            if a.abs() <= width / 2.0 {
+                *v = cylinder(45.0, 15.0)(a / width + 0.5);
+            } else if a < -width / 2.0 {
+                let beyond = -width / 2.0 - a;
+                let dark = if beyond <= shadow {
+                    1.0
+                } else {
+                    (1.0 - (beyond - shadow) / 10.0).max(0.0)
+                };
+                *v = *v * (1.0 - dark) + 105.0 * dark;
+            }
+        }
+    }
+    let frame = c.frame();
+    let run = |trim_shadows: bool| {
+        let mut det = RobustDetector::new(RobustParams {
+            trim_shadows,
+            ..RobustParams::default()
+        });
+        det.detect(&frame.view(), None)
+    };
+    let (trimmed, untrimmed) = (run(true), run(false));
+    assert!(trimmed.found && untrimmed.found, "{trimmed:?} {untrimmed:?}");
+    // Without the rule the shadow is measured as part of the pipe.
+    assert!(
+        untrimmed.width_px >= width + 0.5 * shadow,
+        "untrimmed width {} (pipe {width}, shadow {shadow})",
+        untrimmed.width_px
+    );
+    let horizontal = |w: f32| w / angle.to_radians().cos();
+    assert!(
+        (trimmed.width_px - width).abs() <= 8.0,
+        "trimmed width {} (pipe {width}, {:.0} across the row)",
+        trimmed.width_px,
+        horizontal(width)
+    );
+    assert!(
+        (trimmed.offset_px - offset).abs() <= 6.0 && (trimmed.angle_deg - angle).abs() <= 3.0,
+        "trimmed angle {} offset {} (pipe {angle}, {offset})",
+        trimmed.angle_deg,
+        trimmed.offset_px
+    );
+}

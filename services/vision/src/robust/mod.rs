@@ -55,7 +55,11 @@
 //!    otherwise both edges are fitted as parabolas sharing one bend (the
 //!    private `bend` module), grown along the edges from those lines and
 //!    refitted on the points near the middle row, and the pipe is measured
-//!    by their tangents where they cross it. The convention's angle, offset
+//!    by their tangents where they cross it. An edge of a band darker than
+//!    the bed that is a cast shadow's soft outer edge moves in to the pipe's
+//!    own, sharper rim when the strip between is flat, of the bed's colour
+//!    and at a level between the bed's and the pipe's
+//!    ([`RobustParams::trim_shadows`]). The convention's angle, offset
 //!    and width are measured at full resolution.
 //! 7. **Between the passes**: steps 1–6 run on two colour projections, and
 //!    each pass's winner is ranked by its score plus the best score the
@@ -276,6 +280,14 @@ pub struct RobustParams {
     /// score higher (see the private `Pass::try_bend`). 0 verifies straight
     /// pairs only.
     pub bent_candidates: usize,
+    /// Trim a cast shadow off the measured band of a pipe darker than the
+    /// bed (in the frame's own levels): after the refit (and the bend fit),
+    /// each edge moves inward to a stronger falling step when the strip it
+    /// cuts off is flat, at a level between the bed's and the pipe's, and
+    /// of the bed's colour (see the private `Pass::shadow_step`). A walked
+    /// band is not trimmed: its edges are already the strongest steps near
+    /// it. Off, the edges are measured as fitted.
+    pub trim_shadows: bool,
 }
 
 impl Default for RobustParams {
@@ -327,6 +339,7 @@ impl Default for RobustParams {
             walk_band: 0.06,
             fit_bends: true,
             bent_candidates: 3,
+            trim_shadows: true,
         }
     }
 }
@@ -784,7 +797,7 @@ impl RobustDetector {
                 break;
             }
             self.chosen = k;
-            self.passes[k].finish(&self.params, &c, frame.width(), frame.height(), &mut det);
+            self.passes[k].finish(&self.params, &self.sums, &c, frame.width(), frame.height(), &mut det);
             // The pair's width range applies to the measurement too: a pair
             // that verified at a plausible width somewhere but measures
             // narrower at the middle row is a rope or a thin line there, not
@@ -2055,7 +2068,15 @@ impl Pass {
 
     /// Refines the chosen pair's edges near the middle row and writes the
     /// measurement into `det` (full-resolution pixels).
-    fn finish(&mut self, params: &RobustParams, c: &Candidate, width: usize, height: usize, det: &mut Detection) {
+    fn finish(
+        &mut self,
+        params: &RobustParams,
+        sums: &project::BlockSums,
+        c: &Candidate,
+        width: usize,
+        height: usize,
+        det: &mut Detection,
+    ) {
         let (w, h) = (self.smooth.width(), self.smooth.height());
         let band = params.refine_band * h as f32;
         let mut edges_full = [[0f64; 4]; 2];
@@ -2126,6 +2147,18 @@ impl Pass {
         if let Some(lines) = bent {
             fitted = lines;
         }
+        // A cast shadow beside the pipe taken into the band: the edge moves
+        // in to the pipe's own, stronger step (`trim_shadows`). (A walked
+        // band's edges are already each the strongest step near it.)
+        let mut trimmed = [false; 2];
+        if params.trim_shadows && walked.is_none() {
+            for k in 0..2 {
+                if let Some(step) = self.shadow_step(sums, params, &fitted[k], &fitted[1 - k], band) {
+                    fitted[k] = step;
+                    trimmed[k] = true;
+                }
+            }
+        }
         for (k, line) in fitted.iter().enumerate() {
             let rising = (c.sign > 0.0) == (k == 0);
             let seg = match walked {
@@ -2142,8 +2175,9 @@ impl Pass {
                     let reach = 2.0 * walk_band / dy.abs().max(0.2);
                     [ex - reach * dx, ey - reach * dy, ex + reach * dx, ey + reach * dy]
                 }
-                None if bent.is_some() => {
-                    // The tangent at the edge's middle-row crossing.
+                None if bent.is_some() || trimmed[k] => {
+                    // The tangent at the edge's middle-row crossing (a
+                    // trimmed edge has no edge points of its own to span).
                     let a = line.angle.to_radians();
                     let (dx, dy) = (a.sin(), -a.cos());
                     let (px, py) = (line.rho / a.cos() + cx, cy);
@@ -2171,6 +2205,183 @@ impl Pass {
                 det.width_px = (pair_width(&c.left, &c.right) * 2.0).abs();
             }
         }
+    }
+
+    /// The edge a cast shadow hides: `line`, one edge of a band whose other
+    /// edge is `other`, moved inward to the pipe's own rim, or `None` when
+    /// the band has no shadow to trim.
+    ///
+    /// Everything is read in the frame's own levels (the mean of its
+    /// channels over each 2×2 block), not in the pass's projection, which
+    /// may stretch a dark pipe and its shadow to one clipped level or show
+    /// hue rather than brightness; the colour is the block's. Only a band
+    /// darker than the bed is trimmed: a shadow is darker than the bed, so
+    /// it joins the band of a dark pipe (bed, shadow, pipe: a staircase of
+    /// two falling steps), while beside a bright pipe it is a band of the
+    /// other sense, and inside a shaded bright pipe a highlight's rim makes
+    /// the same staircase.
+    ///
+    /// Rules: the mean profile across `line` (1 px samples, nearest pixel,
+    /// from [`SHADOW_BED_PX`] outside it to half the band's width inside,
+    /// the width measured from the point below) is taken over stations
+    /// every 2 px along it within `band` rows of the middle row, from the
+    /// point where it crosses the middle row (its foot from the centre when
+    /// it runs within 17° of horizontal); every sample needs at least
+    /// [`SHADOW_MIN_STATIONS`] stations inside the plane. The bed (E) is the
+    /// mean 3–7 px outside the edge; the band is darker than the bed when
+    /// its mean from 25 % to 50 % of the width inside is at least 2 levels
+    /// under E. The step at `u` px inward is the central difference,
+    /// falling inward counted positive. The strongest step from
+    /// [`SHADOW_MIN_STRIP_PX`] to [`SHADOW_MAX_STRIP`] of the width inward
+    /// replaces the edge when
+    /// - it is at least [`SHADOW_MIN_STEP`] grey levels, and at least
+    ///   [`SHADOW_STEP_RATIO`] times the strongest step within 2 px of the
+    ///   edge itself (a pipe's occluding rim is sharper than the penumbra at
+    ///   a shadow's far edge);
+    /// - the strip it cuts off (S, from 1.5 px inside the edge to 1.5 px
+    ///   before the step) lies between E and the interior past the step (I,
+    ///   2 px to 2 px + 20 % of the width past it): `(E − S) / (E − I)`
+    ///   within [`SHADOW_LEVEL`], with I at least 2 levels under E;
+    /// - the strip is flat: the means of its two halves differ by at most
+    ///   [`SHADOW_MAX_RAMP`] of |S − E| (a cylinder's shaded side ramps);
+    /// - the strip is not of the interior's colour: its chromaticity,
+    ///   projected from E's towards I's (as [`Candidate::part`] reads a
+    ///   strip), is below [`RobustParams::part_hue`]'s lower end, when the
+    ///   chromaticities of I and E are [`RobustParams::part_min_hue_gap`]
+    ///   apart or more (a shadow is the bed's colour).
+    ///
+    /// The step's position is refined to a sub-pixel peak (a parabola through
+    /// its neighbours) and the line moved there at its own angle.
+    fn shadow_step(
+        &self,
+        sums: &project::BlockSums,
+        params: &RobustParams,
+        line: &LineHalf,
+        other: &LineHalf,
+        band: f32,
+    ) -> Option<LineHalf> {
+        let img = &self.smooth;
+        let (w, h) = (img.width(), img.height());
+        let n = line.normal();
+        let q = if n.0.abs() >= 0.3 {
+            (line.rho / n.0, 0.0)
+        } else {
+            (n.0 * line.rho, n.1 * line.rho)
+        };
+        let to_other = crossing(other.normal(), other.rho, q, n);
+        let width = to_other.abs();
+        let inside = (0.5 * width) as usize;
+        if !to_other.is_finite() || width < 2.0 * SHADOW_MIN_STRIP_PX + 4.0 {
+            return None;
+        }
+        let len = (SHADOW_BED_PX + inside + 1).min(SHADOW_PROFILE);
+        let m = (n.0 * to_other.signum(), n.1 * to_other.signum());
+        let along = (-n.1, n.0);
+        let colours = sums.rgb_planes();
+        let data = img.data();
+        let mut level = [0f32; SHADOW_PROFILE];
+        let mut colour = [[0f32; 3]; SHADOW_PROFILE];
+        let mut count = [0u32; SHADOW_PROFILE];
+        let mut t = -band;
+        while t <= band {
+            let p = (q.0 + t * along.0, q.1 + t * along.1);
+            t += 2.0;
+            let from = -(SHADOW_BED_PX as f32);
+            let to = from + (len - 1) as f32;
+            for (i, idx) in points_across((w, h), p, m, from, to, len).enumerate() {
+                let Some(idx) = idx else { continue };
+                // The frame's own levels (the sum of its channels over the
+                // 2×2 block), where it has them: the projection stretches
+                // and clips a dark pipe and its shadow to one level.
+                match colours {
+                    Some(planes) => {
+                        for (a, plane) in colour[i].iter_mut().zip(planes) {
+                            *a += plane[idx] as f32;
+                        }
+                        level[i] += planes.iter().map(|p| p[idx] as f32).sum::<f32>() / 12.0;
+                    }
+                    None => level[i] += data[idx] as f32,
+                }
+                count[i] += 1;
+            }
+        }
+        if count[..len].iter().any(|&k| k < SHADOW_MIN_STATIONS) {
+            return None;
+        }
+        for i in 0..len {
+            level[i] /= count[i] as f32;
+            colour[i] = colour[i].map(|v| v / count[i] as f32);
+        }
+        // Index of `u` px inward; the step at an index, falling inward
+        // counted positive (the band is darker than the bed, tested below).
+        let at = |u: f32| (u + SHADOW_BED_PX as f32).round() as usize;
+        let step = |i: usize| level[i - 1] - level[i + 1];
+        let own = (at(-2.0)..=at(2.0)).map(step).fold(f32::MIN, f32::max);
+        let last = at(SHADOW_MAX_STRIP * width).min(len - 3);
+        let (mut bi, mut bv) = (0usize, f32::MIN);
+        for i in at(SHADOW_MIN_STRIP_PX)..=last {
+            if step(i) > bv {
+                (bi, bv) = (i, step(i));
+            }
+        }
+        if bi == 0 || bv < SHADOW_MIN_STEP || bv < SHADOW_STEP_RATIO * own.max(1.0) {
+            return None;
+        }
+        let u = bi as f32 - SHADOW_BED_PX as f32;
+        let mean = |a: f32, b: f32| {
+            let i = at(a).min(len - 1);
+            let j = at(b).clamp(i, len - 1);
+            let k = (j - i + 1) as f32;
+            let l = level[i..=j].iter().sum::<f32>() / k;
+            let mut c = [0f32; 3];
+            for x in &colour[i..=j] {
+                for (s, v) in c.iter_mut().zip(x) {
+                    *s += v / k;
+                }
+            }
+            (l, c)
+        };
+        let (e, ce) = mean(-7.0, -3.0);
+        // Only a band darker than the bed in the frame's own levels.
+        if mean(0.25 * width, 0.5 * width).0 > e - 2.0 {
+            return None;
+        }
+        let strip_end = (u - 1.5).max(1.5);
+        let (s, cs) = mean(1.5, strip_end);
+        let (i, ci) = mean(u + 2.0, u + 2.0 + 0.2 * width);
+        let span = e - i;
+        if span < 2.0 || !(SHADOW_LEVEL.0..=SHADOW_LEVEL.1).contains(&((e - s) / span)) {
+            return None;
+        }
+        // A shadow is flat across; a shaded cylinder's side ramps.
+        let half = 0.5 * (1.5 + strip_end);
+        let (near, far) = (mean(1.5, half).0, mean(half, strip_end).0);
+        if (far - near).abs() > SHADOW_MAX_RAMP * (s - e).abs() {
+            return None;
+        }
+        if colours.is_some() {
+            let chroma = |c: [f32; 3]| {
+                let sum = (c[0] + c[1] + c[2]).max(1e-3);
+                c.map(|x| x / sum)
+            };
+            let (ci, cs, ce) = (chroma(ci), chroma(cs), chroma(ce));
+            let d = [ci[0] - ce[0], ci[1] - ce[1], ci[2] - ce[2]];
+            let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if dd.sqrt() >= params.part_min_hue_gap {
+                let hue = ((cs[0] - ce[0]) * d[0] + (cs[1] - ce[1]) * d[1] + (cs[2] - ce[2]) * d[2]) / dd;
+                if hue >= params.part_hue.0 {
+                    return None;
+                }
+            }
+        }
+        let (a, b) = (step(bi - 1), step(bi + 1));
+        let den = a - 2.0 * bv + b;
+        let u = if den < 0.0 { u + 0.5 * (a - b) / den } else { u };
+        let sense = to_other.signum();
+        Some(LineHalf {
+            angle: line.angle,
+            rho: line.rho + sense * u,
+        })
     }
 
     /// `line` (an accumulator peak's) fitted to its own edge points: one
@@ -2543,6 +2754,23 @@ const PERIOD_MIN_RMS: f32 = 3.0;
 const THROUGH_STEP: f32 = 2.0;
 /// Rounds of [`Pass::refit`] (the first fit on the accumulator's line included).
 const REFIT_ROUNDS: usize = 4;
+/// [`Pass::shadow_step`]: the profile's longest length (samples), the bed's
+/// reach outside the edge (px), the fewest stations behind a sample, the
+/// narrowest strip (px) and the widest (a fraction of the band's width).
+const SHADOW_PROFILE: usize = 160;
+const SHADOW_BED_PX: usize = 8;
+const SHADOW_MIN_STATIONS: u32 = 8;
+const SHADOW_MIN_STRIP_PX: f32 = 3.0;
+const SHADOW_MAX_STRIP: f32 = 0.4;
+/// [`Pass::shadow_step`]: the weakest inner step (grey levels over 2 px) and
+/// how much stronger than the edge's own it must be.
+const SHADOW_MIN_STEP: f32 = 6.0;
+const SHADOW_STEP_RATIO: f32 = 1.3;
+/// [`Pass::shadow_step`]: the largest change between the strip's two
+/// halves, as a fraction of its step from the bed, and the range of its
+/// level between the bed's (0) and the interior's (1).
+const SHADOW_MAX_RAMP: f32 = 0.5;
+const SHADOW_LEVEL: (f32, f32) = (0.15, 0.92);
 /// A nested band must leave at least this fraction of the outer band's
 /// width as the strip, and be at least `STAIR_MIN_INNER` of it.
 const STAIR_MIN_STRIP: f32 = 0.12;
