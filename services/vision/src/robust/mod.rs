@@ -1990,18 +1990,10 @@ impl Pass {
         }
         let [i, s, e] = level.map(|v| v / n as f32);
         let span = outer.sign * (i - e);
-        let chroma = |c: [f32; 3]| {
-            let sum = (c[0] + c[1] + c[2]).max(1e-3);
-            c.map(|x| x / sum)
-        };
-        let [ci, cs, ce] = colour.map(chroma);
-        let d = [ci[0] - ce[0], ci[1] - ce[1], ci[2] - ce[2]];
-        let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let [ci, cs, ce] = colour;
         Strip {
             level: (span >= 2.0).then(|| outer.sign * (s - e) / span),
-            hue: min_hue_gap
-                .filter(|&gap| dd.sqrt() >= gap)
-                .map(|_| ((cs[0] - ce[0]) * d[0] + (cs[1] - ce[1]) * d[1] + (cs[2] - ce[2]) * d[2]) / dd),
+            hue: min_hue_gap.and_then(|gap| hue_between(ci, cs, ce, gap)),
         }
     }
 
@@ -2359,20 +2351,9 @@ impl Pass {
         if (far - near).abs() > SHADOW_MAX_RAMP * (s - e).abs() {
             return None;
         }
-        if colours.is_some() {
-            let chroma = |c: [f32; 3]| {
-                let sum = (c[0] + c[1] + c[2]).max(1e-3);
-                c.map(|x| x / sum)
-            };
-            let (ci, cs, ce) = (chroma(ci), chroma(cs), chroma(ce));
-            let d = [ci[0] - ce[0], ci[1] - ce[1], ci[2] - ce[2]];
-            let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if dd.sqrt() >= params.part_min_hue_gap {
-                let hue = ((cs[0] - ce[0]) * d[0] + (cs[1] - ce[1]) * d[1] + (cs[2] - ce[2]) * d[2]) / dd;
-                if hue >= params.part_hue.0 {
-                    return None;
-                }
-            }
+        let hue = colours.and_then(|_| hue_between(ci, cs, ce, params.part_min_hue_gap));
+        if hue.is_some_and(|hue| hue >= params.part_hue.0) {
+            return None;
         }
         let (a, b) = (step(bi - 1), step(bi + 1));
         let den = a - 2.0 * bv + b;
@@ -2968,6 +2949,22 @@ fn order_pair(a: LineHalf, a_pol: Polarity, b: LineHalf) -> Option<(LineHalf, Li
     } else {
         Some((b, a, other))
     }
+}
+
+/// Where the colour `strip` lies between `bed`'s (0) and `inner`'s (1) in
+/// chromaticity (each channel's share of the three's sum, a point in 3-D):
+/// S − E projected on I − E, over |I − E|²; `None` when |I − E| is under
+/// `min_gap`. The colours are sums or means of the three channels, in any
+/// one scale.
+fn hue_between(inner: [f32; 3], strip: [f32; 3], bed: [f32; 3], min_gap: f32) -> Option<f32> {
+    let chroma = |c: [f32; 3]| {
+        let sum = (c[0] + c[1] + c[2]).max(1e-3);
+        c.map(|x| x / sum)
+    };
+    let (ci, cs, ce) = (chroma(inner), chroma(strip), chroma(bed));
+    let d = [ci[0] - ce[0], ci[1] - ce[1], ci[2] - ce[2]];
+    let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    (dd.sqrt() >= min_gap).then(|| ((cs[0] - ce[0]) * d[0] + (cs[1] - ce[1]) * d[1] + (cs[2] - ce[2]) * d[2]) / dd)
 }
 
 /// Perpendicular distance between two nearly parallel lines, measured at the
