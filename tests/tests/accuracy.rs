@@ -36,9 +36,11 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     let (r, p) = (summarize(&robust), summarize(&paper));
     eprintln!("robust: {r:?}\npaper: {p:?}");
     assert_eq!((r.pipe_frames, r.no_pipe_frames), (255, 45));
-    // Measured when this floor was set: 87.5 % hits (223 of 255), 4.4 %
-    // false (2 of 45), after a band nested in a wider one with a strip of
-    // its own colour between was made part of it (`part_hue`; before it
+    // Measured when this floor was set: 88.6 % hits (226 of 255), 4.4 %
+    // false (2 of 45), after a cast shadow was trimmed off a dark band's
+    // measured edge (`trim_shadows`; before it 87.5 %, after a band nested
+    // in a wider one with a strip of its own colour between was made part
+    // of it (`part_hue`; before it
     // 87.1 %, after a noisy projection was smoothed with σ 4
     // (`noisy_plane`, with `min_width_sigmas`; before it 86.3 %, after the
     // lane rule's period was also measured in
@@ -55,11 +57,12 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     // before the parabola fit of a bending
     // pipe's edges 82.7 % / 11.1 %; before the refit rounds 81.2 % /
     // 11.1 %; before the pipe-and-shadow rule and the perspective allowance
-    // 77.6 % / 13.3 %)).
-    assert!(r.hit_rate >= 0.87, "robust hit rate {:.3}", r.hit_rate);
+    // 77.6 % / 13.3 %))).
+    assert!(r.hit_rate >= 0.88, "robust hit rate {:.3}", r.hit_rate);
     assert!(r.false_rate <= 0.05, "robust false detections {:.3}", r.false_rate);
-    // Level by level (measured: easy 100 % / 0 %, medium 93.8 % / 0 %,
-    // hard 85.9 % / 0 %, extreme 69.8 % / 16.7 %; before `part_hue`
+    // Level by level (measured: easy 100 % / 0 %, medium 96.9 % / 0 %,
+    // hard 87.5 % / 0 %, extreme 69.8 % / 16.7 %; before `trim_shadows`
+    // medium 93.8 % and hard 85.9 %; before `part_hue`
     // extreme 68.3 %; before `noisy_plane`
     // extreme 65.1 %; with 20 pairs and before
     // `lane_period_both` hard 84.4 %; before the bent bands medium 92.2 %; before the
@@ -70,13 +73,14 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
     assert!(easy.hit_rate >= 0.98 && easy.false_detections == 0, "easy: {easy:?}");
     let medium = level(&robust, "medium");
     assert!(
-        medium.hit_rate >= 0.92 && medium.false_detections == 0,
+        medium.hit_rate >= 0.95 && medium.false_detections == 0,
         "medium: {medium:?}"
     );
     let hard = level(&robust, "hard");
     assert!(hard.hit_rate >= 0.85 && hard.false_detections == 0, "hard: {hard:?}");
-    // By the pipe's shape (measured: straight 91.1 % of 157, gentle bend
-    // 97.2 % of 36, strong bend 72.6 % of 62; before `part_hue` strong
+    // By the pipe's shape (measured: straight 91.7 % of 157, gentle bend
+    // 100 % of 36, strong bend 74.2 % of 62; before `trim_shadows` 91.1 %,
+    // 97.2 % and 72.6 %; before `part_hue` strong
     // bends 71.0 %; before `noisy_plane`
     // straight 90.4 % and strong bends 69.4 %; with 12 pairs verified
     // straight 89.2 %; before the bent bands strong
@@ -94,8 +98,8 @@ fn robust_holds_its_accuracy_on_the_synthetic_standard_set_and_beats_the_paper_c
         255,
         "every pipe frame has a shape"
     );
-    assert!(straight.hit_rate >= 0.88, "straight: {straight:?}");
-    assert!(gentle.hit_rate >= 0.94, "gentle bends: {gentle:?}");
+    assert!(straight.hit_rate >= 0.90, "straight: {straight:?}");
+    assert!(gentle.hit_rate >= 0.97, "gentle bends: {gentle:?}");
     assert!(strong.hit_rate >= 0.72, "strong bends: {strong:?}");
     // The source chain on the same frames (measured 23.5 % hits, 62.2 % false).
     assert!(
