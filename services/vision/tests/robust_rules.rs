@@ -830,10 +830,10 @@ fn a_bending_dark_pipe_loses_the_soft_shadow_beside_it_at_its_own_sharp_rim() {
     // A dark pipe (50 px) that bends gently, on a mottled floor (level
     // 150 ± 30), with its cast shadow along its left side: a 20 px strip at
     // level 105 whose outer edge is a soft penumbra (a 10 px ramp into the
-    // floor), while the pipe's rim (level 45–60) is sharp. The pipe alone is
-    // no candidate here (no narrower band shares the pair's right edge), so
-    // the `stair` rule has nothing to prefer; the measured band is trimmed
-    // to the rim at the middle row instead.
+    // floor), while the pipe's rim (level 45–60) is sharp. Without the trim
+    // the band of pipe and shadow is reported (the `stair` rule does not
+    // take it apart here); with it, the band is trimmed to the rim at the
+    // middle row.
     let (angle, offset, width, shadow, k) = (-15.0f32, 20.0f32, 50.0f32, 20.0f32, 0.0008f32);
     let mut c = Canvas::floor(150.0);
     c.mottle(30.0);

@@ -285,8 +285,9 @@ pub struct RobustParams {
     /// each edge moves inward to a stronger falling step when the strip it
     /// cuts off is flat, at a level between the bed's and the pipe's, and
     /// of the bed's colour (see the private `Pass::shadow_step`). A walked
-    /// band is not trimmed: its edges are already the strongest steps near
-    /// it. Off, the edges are measured as fitted.
+    /// band is not trimmed (each of its edges is the strongest step of the
+    /// pair's sense near where the band puts it; trimming it as well was
+    /// not tried). Off, the edges are measured as fitted.
     pub trim_shadows: bool,
 }
 
@@ -2140,8 +2141,8 @@ impl Pass {
             fitted = lines;
         }
         // A cast shadow beside the pipe taken into the band: the edge moves
-        // in to the pipe's own, stronger step (`trim_shadows`). (A walked
-        // band's edges are already each the strongest step near it.)
+        // in to the pipe's own, stronger step (`trim_shadows`; not on a
+        // walked band, whose edges are each the strongest step near it).
         let mut trimmed = [false; 2];
         if params.trim_shadows && walked.is_none() {
             for k in 0..2 {
@@ -2214,13 +2215,13 @@ impl Pass {
     /// the same staircase.
     ///
     /// Rules: the mean profile across `line` (1 px samples, nearest pixel,
-    /// from [`SHADOW_BED_PX`] outside it to half the band's width inside,
-    /// the width measured from the point below) is taken over stations
-    /// every 2 px along it within `band` rows of the middle row, from the
+    /// from [`SHADOW_BED_PX`] outside it to half the band's width inside)
+    /// is taken over stations every 2 px along it within `band` of the
     /// point where it crosses the middle row (its foot from the centre when
-    /// it runs within 17° of horizontal); every sample needs at least
-    /// [`SHADOW_MIN_STATIONS`] stations inside the plane. The bed (E) is the
-    /// mean 3–7 px outside the edge; the band is darker than the bed when
+    /// it runs within 17° of horizontal); the band's width is the distance
+    /// from that point to `other` along the line's normal. Every sample
+    /// needs at least [`SHADOW_MIN_STATIONS`] stations inside the plane.
+    /// The bed (E) is the mean 3–7 px outside the edge; the band is darker than the bed when
     /// its mean from 25 % to 50 % of the width inside is at least 2 levels
     /// under E. The step at `u` px inward is the central difference,
     /// falling inward counted positive. The strongest step from
@@ -2282,7 +2283,7 @@ impl Pass {
             let to = from + (len - 1) as f32;
             for (i, idx) in points_across((w, h), p, m, from, to, len).enumerate() {
                 let Some(idx) = idx else { continue };
-                // The frame's own levels (the sum of its channels over the
+                // The frame's own levels (the mean of its channels over the
                 // 2×2 block), where it has them: the projection stretches
                 // and clips a dark pipe and its shadow to one level.
                 match colours {
