@@ -2270,8 +2270,9 @@ impl Pass {
         let len = (SHADOW_BED_PX + inside + 1).min(SHADOW_PROFILE);
         let m = (n.0 * to_other.signum(), n.1 * to_other.signum());
         let along = (-n.1, n.0);
-        let colours = sums.rgb_planes();
-        let data = img.data();
+        // The frame's colour planes: there once its blocks are summed, which
+        // every detection does before it measures.
+        let planes = sums.rgb_planes()?;
         let mut level = [0f32; SHADOW_PROFILE];
         let mut colour = [[0f32; 3]; SHADOW_PROFILE];
         let mut count = [0u32; SHADOW_PROFILE];
@@ -2283,18 +2284,12 @@ impl Pass {
             let to = from + (len - 1) as f32;
             for (i, idx) in points_across((w, h), p, m, from, to, len).enumerate() {
                 let Some(idx) = idx else { continue };
-                // The frame's own levels (the mean of its channels over the
-                // 2×2 block), where it has them: the projection stretches
-                // and clips a dark pipe and its shadow to one level.
-                match colours {
-                    Some(planes) => {
-                        for (a, plane) in colour[i].iter_mut().zip(planes) {
-                            *a += plane[idx] as f32;
-                        }
-                        level[i] += planes.iter().map(|p| p[idx] as f32).sum::<f32>() / 12.0;
-                    }
-                    None => level[i] += data[idx] as f32,
+                // The frame's own level: the mean of its channels over the
+                // 2×2 block (each plane holds the block's sum).
+                for (a, plane) in colour[i].iter_mut().zip(planes) {
+                    *a += plane[idx] as f32;
                 }
+                level[i] += planes.iter().map(|p| p[idx] as f32).sum::<f32>() / 12.0;
                 count[i] += 1;
             }
         }
@@ -2352,17 +2347,13 @@ impl Pass {
         if (far - near).abs() > SHADOW_MAX_RAMP * (s - e).abs() {
             return None;
         }
-        let hue = colours.and_then(|_| hue_between(ci, cs, ce, params.part_min_hue_gap));
-        if hue.is_some_and(|hue| hue >= params.part_hue.0) {
+        if hue_between(ci, cs, ce, params.part_min_hue_gap).is_some_and(|hue| hue >= params.part_hue.0) {
             return None;
         }
-        let (a, b) = (step(bi - 1), step(bi + 1));
-        let den = a - 2.0 * bv + b;
-        let u = if den < 0.0 { u + 0.5 * (a - b) / den } else { u };
-        let sense = to_other.signum();
+        let u = parabola_peak(u, step(bi - 1), bv, step(bi + 1));
         Some(LineHalf {
             angle: line.angle,
-            rho: line.rho + sense * u,
+            rho: line.rho + to_other.signum() * u,
         })
     }
 
@@ -2603,9 +2594,7 @@ impl Pass {
                     }
                     u += 1.0;
                 }
-                let (a, b) = (step(bu - 1.0)?, step(bu + 1.0)?);
-                let den = a - 2.0 * bv + b;
-                Some(if den < 0.0 { bu + 0.5 * (a - b) / den } else { bu })
+                Some(parabola_peak(bu, step(bu - 1.0)?, bv, step(bu + 1.0)?))
             };
             let u = match (edge(best.1 - width / 2.0, 1.0), edge(best.1 + width / 2.0, -1.0)) {
                 (Some(l), Some(r)) if r > l => 0.5 * (l + r),
@@ -2949,6 +2938,18 @@ fn order_pair(a: LineHalf, a_pol: Polarity, b: LineHalf) -> Option<(LineHalf, Li
         Some((a, b, a_pol))
     } else {
         Some((b, a, other))
+    }
+}
+
+/// The sub-pixel position of a peak of value `peak` at `at`, its
+/// neighbours 1 px to either side `left` and `right`: the vertex of the
+/// parabola through the three, or `at` itself when they do not bend down.
+fn parabola_peak(at: f32, left: f32, peak: f32, right: f32) -> f32 {
+    let den = left - 2.0 * peak + right;
+    if den < 0.0 {
+        at + 0.5 * (left - right) / den
+    } else {
+        at
     }
 }
 
